@@ -1,0 +1,30 @@
+cmake_minimum_required(VERSION 3.25)
+project(upm VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: users run long simulations; a Debug build must be asked for.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# IEEE semantics are kept on purpose (the run-time guards test for NaN/Inf): never -ffast-math.
+add_compile_options(-Wall -Wextra -fno-math-errno)
+
+find_package(TBB REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel CommonMisc IOXML IOXMLParser)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(valijson REQUIRED)
+find_package(GTest REQUIRED)
+
+enable_testing()
+
+add_subdirectory(engine)
+add_subdirectory(modules)
+add_subdirectory(apps)
+add_subdirectory(tests)

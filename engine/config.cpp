@@ -1,0 +1,77 @@
+#include "engine/config.hpp"
+
+#include <fstream>
+#include <sstream>
+
+#include "engine/errors.hpp"
+#include "engine/scene.hpp"
+
+namespace upm {
+
+using schema::Json;
+
+Json parse_config_text(const std::string& text, const std::string& source) {
+  try {
+    return Json::parse(text, nullptr, true, /*ignore_comments=*/false);
+  } catch (const Json::parse_error& e) {
+    // e.byte is 1-based, pointing at the offending character.
+    std::size_t line = 1, col = 1;
+    for (std::size_t k = 0; k + 1 < e.byte && k < text.size(); ++k) {
+      if (text[k] == '\n')
+        ++line, col = 1;
+      else
+        ++col;
+    }
+    std::string what = e.what();
+    const auto pos = what.find("syntax error");
+    if (pos != std::string::npos) what = what.substr(pos);
+    throw ConfigError(source + ":" + std::to_string(line) + ":" + std::to_string(col),
+                      "malformed JSON: " + what + " (configs are plain JSON: no comments, no " +
+                          "trailing commas; put explanations in a \"notes\" field)");
+  }
+}
+
+Json load_config_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path, "cannot read the config file (no such file or no permission)");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw ConfigError(path, "error while reading the config file");
+  return parse_config_text(ss.str(), path);
+}
+
+void apply_override(Json& doc, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || assignment.empty() || assignment[0] != '/')
+    throw UsageError("--set " + assignment + ": expected /json/pointer=VALUE, e.g. " +
+                     "--set /time/end=0.5");
+  const std::string ptr = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  Json value;
+  try {
+    value = Json::parse(text);
+  } catch (const Json::parse_error&) {
+    throw UsageError("--set " + assignment + ": VALUE is not valid JSON (quote a string: " + ptr +
+                     "='\"text\"')");
+  }
+  try {
+    doc[Json::json_pointer(ptr)] = value;
+  } catch (const Json::exception& e) {
+    throw ConfigError(ptr, std::string("--set cannot assign here: ") + e.what());
+  }
+}
+
+int config_dimension(const Json& doc) {
+  if (doc.is_object() && doc.contains("dimension") && doc["dimension"].is_number_integer()) {
+    const int d = doc["dimension"].get<int>();
+    if (d == 2 || d == 3) return d;
+  }
+  return 2;
+}
+
+Json resolve_config(Json doc, const Registry& registry) {
+  schema::resolve(doc, scene_schema(config_dimension(doc), registry));
+  return doc;
+}
+
+}  // namespace upm

@@ -1,0 +1,88 @@
+// Kick-drift-kick leapfrog (velocity Verlet), one force evaluation per step.
+//
+//   drift stage (first graph node):  v_{n+1/2} = v_n + dt/2 a_n ;  x_{n+1} = x_n + dt v_{n+1/2}
+//                                    q_{n+1}* = q_n + dt r_n     (integrated scalars, e.g. density)
+//   forces at x_{n+1}, v_{n+1/2}, q_{n+1}*  (the module nodes)
+//   kick stage (the join):           a_{n+1} = g + sum of the modules' accumulators
+//                                    v_{n+1} = v_{n+1/2} + dt/2 a_{n+1}
+//                                    q_{n+1} = q_n + dt/2 (r_n + r_{n+1})
+// Positions and velocities follow the symplectic velocity-Verlet map (exact for constant
+// acceleration); scalars follow the trapezoidal (Heun) rule. Between steps the integrator carries
+// a_n (the `acceleration` field) and r_n (the field "<rate>_prev" of each set).
+#pragma once
+
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/parallel_reduce.h>
+
+#include <vector>
+
+#include "engine/scene.hpp"
+
+namespace upm {
+
+template <int D>
+class LeapfrogKDK {
+ public:
+  static constexpr int force_evaluations_per_step = 1;
+  static constexpr const char* name = "kick-drift-kick leapfrog (velocity Verlet)";
+
+  void drift(Scene<D>& sc) {
+    const double dt = sc.dt;
+    for (std::size_t k = 0; k < sc.sets.size(); ++k) {
+      ParticleSet<D>& s = *sc.sets[k];
+      const std::size_t n = s.size();
+      if (!s.moving() && s.integrated.empty()) continue;
+      auto& x = s.position();
+      auto& v = s.velocity();
+      const auto& a = s.acceleration();
+      const bool moving = s.moving();
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
+        if (moving)
+          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            v[i] += 0.5 * dt * a[i];
+            x[i] += dt * v[i];
+          }
+        for (const auto& q : s.integrated) {
+          auto& val = *q.value;
+          const auto& rate = *q.rate;
+          auto& prev = *q.rate_prev;
+          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            val[i] += dt * rate[i];
+            prev[i] = rate[i];
+          }
+        }
+      });
+    }
+  }
+
+  // first: the evaluation at t = 0 only sets a_0 (no velocity update).
+  void kick(Scene<D>& sc, bool first) {
+    const double dt = first ? 0.0 : sc.dt;
+    const Vec<D> g = sc.gravity;
+    for (std::size_t k = 0; k < sc.sets.size(); ++k) {
+      ParticleSet<D>& s = *sc.sets[k];
+      const std::size_t n = s.size();
+      auto& v = s.velocity();
+      auto& a = s.acceleration();
+      const bool moving = s.moving();
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
+        if (moving) {
+          for (std::size_t i = r.begin(); i != r.end(); ++i) a[i] = g;
+          for (const auto* src : s.acceleration_sources)
+            for (std::size_t i = r.begin(); i != r.end(); ++i) a[i] += (*src)[i];
+          for (std::size_t i = r.begin(); i != r.end(); ++i) v[i] += 0.5 * dt * a[i];
+        }
+        if (first) return;
+        for (std::size_t f = 0; f < s.integrated.size(); ++f) {
+          auto& val = *s.integrated[f].value;
+          const auto& rate = *s.integrated[f].rate;
+          const auto& old = *s.integrated[f].rate_prev;
+          for (std::size_t i = r.begin(); i != r.end(); ++i)
+            val[i] += 0.5 * dt * (rate[i] - old[i]);
+        }
+      });
+    }
+  }
+};
+
+}  // namespace upm

@@ -1,0 +1,161 @@
+// Cell-linked neighbour search (Monaghan & Lattanzio 1985; DualSPHysics' cell-start table).
+//
+// The domain box is cut into cubic cells of side >= the largest interaction radius. bin() sorts a
+// set's particles by (cell, id) with a stable counting sort followed by an id sort inside each
+// cell, and records a cell-start table, so the particles of one cell form one contiguous row and
+// the cells along x of one stencil row form one contiguous range. The order of neighbours visited
+// is therefore fixed by (cell, id) alone: it does not depend on the memory order of the particles,
+// on how often they are reordered, or on the thread count.
+#pragma once
+
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "engine/errors.hpp"
+#include "engine/types.hpp"
+
+namespace upm {
+
+template <int D>
+class NeighbourGrid {
+ public:
+  using V = Vec<D>;
+
+  // The binned state of one particle set.
+  struct Binned {
+    std::vector<Index> cell_start;  // ncells + 1 entries
+    std::vector<Index> sorted;      // particle slots in (cell, id) order
+    std::vector<std::uint32_t> cell;  // cell of each slot
+  };
+
+  NeighbourGrid() = default;
+  NeighbourGrid(const V& lo, const V& hi, double cell_size) { setup(lo, hi, cell_size); }
+
+  void setup(const V& lo, const V& hi, double cell_size) {
+    lo_ = lo;
+    hi_ = hi;
+    cell_size_ = cell_size;
+    inv_ = 1.0 / cell_size;
+    ncells_ = 1;
+    for (int d = 0; d < D; ++d) {
+      n_[d] = std::max(1, static_cast<int>(std::ceil((hi[d] - lo[d]) * inv_)));
+      ncells_ *= static_cast<std::size_t>(n_[d]);
+    }
+  }
+
+  double cell_size() const { return cell_size_; }
+  std::size_t cell_count() const { return ncells_; }
+
+  bool inside(const V& x) const {
+    for (int d = 0; d < D; ++d)
+      if (!(x[d] >= lo_[d] && x[d] <= hi_[d])) return false;  // also false for NaN
+    return true;
+  }
+
+  std::array<int, D> coords(const V& x) const {
+    std::array<int, D> c;
+    for (int d = 0; d < D; ++d)
+      c[d] = std::clamp(static_cast<int>((x[d] - lo_[d]) * inv_), 0, n_[d] - 1);
+    return c;
+  }
+  std::size_t linear(const std::array<int, D>& c) const {
+    std::size_t k = static_cast<std::size_t>(c[D - 1]);
+    for (int d = D - 2; d >= 0; --d) k = k * static_cast<std::size_t>(n_[d]) + c[d];
+    return k;
+  }
+
+  // Sorts the particles of one set into cells. Throws RunError naming the particle (lowest id
+  // first) if one is outside the domain or not finite.
+  void bin(const std::vector<V>& x, const std::vector<Id>& id, Binned& b) const {
+    const std::size_t n = x.size();
+    b.cell.resize(n);
+    std::atomic<bool> outside{false};
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+        if (!inside(x[i])) outside.store(true, std::memory_order_relaxed);
+        b.cell[i] = static_cast<std::uint32_t>(linear(coords(x[i])));
+      }
+    });
+    if (outside) report_outside(x, id);
+
+    b.cell_start.assign(ncells_ + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) ++b.cell_start[b.cell[i] + 1];
+    for (std::size_t c = 0; c < ncells_; ++c) b.cell_start[c + 1] += b.cell_start[c];
+    b.sorted.resize(n);
+    std::vector<Index> fill(b.cell_start.begin(), b.cell_start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) b.sorted[fill[b.cell[i]]++] = static_cast<Index>(i);
+    // Inside each cell, order by id (rows are short and nearly sorted: insertion sort).
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ncells_, 4096), [&](const auto& r) {
+      for (std::size_t c = r.begin(); c != r.end(); ++c) {
+        Index* row = b.sorted.data() + b.cell_start[c];
+        const std::size_t len = b.cell_start[c + 1] - b.cell_start[c];
+        for (std::size_t k = 1; k < len; ++k) {
+          const Index v = row[k];
+          std::size_t m = k;
+          for (; m > 0 && id[row[m - 1]] > id[v]; --m) row[m] = row[m - 1];
+          row[m] = v;
+        }
+      }
+    });
+  }
+
+  // Calls f(j, xi - xj, r^2) for every particle j of the binned set `b` (positions xj) with
+  // |xi - xj| < r_cut, in (cell, id) order. r_cut must not exceed the cell size. A particle of the
+  // same set is visited too when it is xi itself: callers skip it by slot.
+  template <class F>
+  void for_each_neighbour(const V& xi, const Binned& b, const std::vector<V>& xj, double r_cut,
+                          F&& f) const {
+    const double rc2 = r_cut * r_cut;
+    const std::array<int, D> c = coords(xi);
+    const int x_lo = std::max(c[0] - 1, 0), x_hi = std::min(c[0] + 1, n_[0] - 1);
+    auto row = [&](std::array<int, D> cc) {
+      cc[0] = x_lo;
+      const Index begin = b.cell_start[linear(cc)];
+      cc[0] = x_hi;
+      const Index end = b.cell_start[linear(cc) + 1];
+      for (Index k = begin; k < end; ++k) {
+        const Index j = b.sorted[k];
+        const V dx = xi - xj[j];
+        const double r2 = dx.squaredNorm();
+        if (r2 < rc2) f(j, dx, r2);
+      }
+    };
+    if constexpr (D == 2) {
+      for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
+        row({0, y});
+    } else {
+      for (int z = std::max(c[2] - 1, 0); z <= std::min(c[2] + 1, n_[2] - 1); ++z)
+        for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
+          row({0, y, z});
+    }
+  }
+
+ private:
+  [[noreturn]] void report_outside(const std::vector<V>& x, const std::vector<Id>& id) const {
+    Id worst = -1;
+    std::size_t slot = 0;
+    for (std::size_t i = 0; i < x.size(); ++i)
+      if (!inside(x[i]) && (worst < 0 || id[i] < worst)) worst = id[i], slot = i;
+    std::string pos;
+    for (int d = 0; d < D; ++d) pos += (d ? ", " : "") + std::to_string(x[slot][d]);
+    const bool finite = x[slot].allFinite();
+    throw RunError("neighbours", worst,
+                   finite ? "particle left the domain at (" + pos +
+                                "); enlarge /domain or check the boundary conditions"
+                          : "particle position is not finite (" + pos +
+                                "); the run went unstable: reduce /time/cfl");
+  }
+
+  V lo_ = V::Zero(), hi_ = V::Zero();
+  double cell_size_ = 1.0, inv_ = 1.0;
+  std::array<int, D> n_{};
+  std::size_t ncells_ = 1;
+};
+
+}  // namespace upm

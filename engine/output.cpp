@@ -1,0 +1,213 @@
+#include "engine/output.hpp"
+
+#include <vtkCellArray.h>
+#include <vtkCellType.h>
+#include <vtkDoubleArray.h>
+#include <vtkErrorCode.h>
+#include <vtkIdTypeArray.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkTypeInt64Array.h>
+#include <vtkUnstructuredGrid.h>
+#include <vtkXMLUnstructuredGridWriter.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <numeric>
+#include <sstream>
+
+#include "engine/errors.hpp"
+
+namespace upm {
+
+namespace fs = std::filesystem;
+
+template <int D>
+SetSnapshot snapshot(const ParticleSet<D>& set, double time) {
+  SetSnapshot s;
+  s.set = set.name();
+  s.time = time;
+  s.n = set.size();
+  s.points.assign(3 * s.n, 0.0);
+  const auto& x = set.position();
+  for (std::size_t i = 0; i < s.n; ++i)
+    for (int d = 0; d < D; ++d) s.points[3 * i + d] = x[i][d];
+  for (const FieldBase* f : set.fields()) {
+    if (!f->output()) continue;
+    if (f->type() == typeid(double)) {
+      const auto& v = static_cast<const Field<double>*>(f)->data;
+      s.arrays.push_back({f->name(), 1, v});
+    } else if (f->type() == typeid(Vec<D>)) {
+      const auto& v = static_cast<const Field<Vec<D>>*>(f)->data;
+      SetSnapshot::Array a{f->name(), 3, std::vector<double>(3 * s.n, 0.0)};
+      for (std::size_t i = 0; i < s.n; ++i)
+        for (int d = 0; d < D; ++d) a.values[3 * i + d] = v[i][d];
+      s.arrays.push_back(std::move(a));
+    } else if (f->type() == typeid(Id)) {
+      const auto& v = static_cast<const Field<Id>*>(f)->data;
+      s.ids.assign(v.begin(), v.end());
+    }
+  }
+  return s;
+}
+
+template SetSnapshot snapshot<2>(const ParticleSet<2>&, double);
+template SetSnapshot snapshot<3>(const ParticleSet<3>&, double);
+
+void write_text_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw IoError(tmp, "cannot open for writing");
+    out << text;
+    out.flush();
+    if (!out) throw IoError(tmp, "write failed (disk full?)");
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw IoError(path, "cannot rename from " + tmp + ": " + ec.message());
+}
+
+void write_vtu(const SetSnapshot& s, const std::string& path) {
+  const auto n = static_cast<vtkIdType>(s.n);
+  // Zero-copy: the VTK arrays point into the snapshot, which outlives the writer (save = 1).
+  vtkNew<vtkDoubleArray> coords;
+  coords->SetNumberOfComponents(3);
+  coords->SetArray(const_cast<double*>(s.points.data()), 3 * n, 1);
+  vtkNew<vtkPoints> points;
+  points->SetData(coords);
+
+  std::vector<vtkIdType> offsets(s.n + 1), connectivity(s.n);
+  std::iota(offsets.begin(), offsets.end(), vtkIdType{0});
+  std::iota(connectivity.begin(), connectivity.end(), vtkIdType{0});
+  vtkNew<vtkIdTypeArray> off, conn;
+  off->SetArray(offsets.data(), n + 1, 1);
+  conn->SetArray(connectivity.data(), n, 1);
+  vtkNew<vtkCellArray> cells;
+  cells->SetData(off, conn);
+
+  vtkNew<vtkUnstructuredGrid> grid;
+  grid->SetPoints(points);
+  grid->SetCells(VTK_VERTEX, cells);
+  for (const auto& a : s.arrays) {
+    vtkNew<vtkDoubleArray> arr;
+    arr->SetName(a.name.c_str());
+    arr->SetNumberOfComponents(a.components);
+    arr->SetArray(const_cast<double*>(a.values.data()), a.components * n, 1);
+    grid->GetPointData()->AddArray(arr);
+  }
+  if (!s.ids.empty()) {
+    vtkNew<vtkTypeInt64Array> ids;
+    ids->SetName("id");
+    ids->SetArray(const_cast<long long*>(s.ids.data()), n, 1);
+    grid->GetPointData()->AddArray(ids);
+  }
+
+  const std::string tmp = path + ".tmp";
+  vtkNew<vtkXMLUnstructuredGridWriter> writer;
+  writer->SetFileName(tmp.c_str());
+  writer->SetInputData(grid);
+  writer->SetDataModeToAppended();
+  writer->EncodeAppendedDataOff();
+  writer->SetCompressorTypeToNone();
+  if (writer->Write() != 1 || writer->GetErrorCode() != vtkErrorCode::NoError) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw IoError(path, std::string("VTK writer failed: ") +
+                            vtkErrorCode::GetStringFromErrorCode(writer->GetErrorCode()));
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw IoError(path, "cannot rename from " + tmp + ": " + ec.message());
+}
+
+SeriesWriter::SeriesWriter(std::string out_dir, const std::vector<std::string>& sets)
+    : dir_(std::move(out_dir)), sets_(sets), entries_(sets.size()) {
+  for (const auto& s : sets_) {
+    const fs::path sub = fs::path(dir_) / s;
+    std::error_code ec;
+    fs::create_directories(sub, ec);
+    if (ec) throw IoError(sub.string(), "cannot create directory: " + ec.message());
+    // Frames of an earlier run in the same directory would be mistaken for this run's.
+    for (const auto& e : fs::directory_iterator(sub, ec))
+      if (e.path().extension() == ".vtu" && e.path().filename().string().rfind(s + "_", 0) == 0)
+        fs::remove(e.path(), ec);
+  }
+}
+
+void SeriesWriter::write(const std::vector<SetSnapshot>& frame, int index) {
+  for (std::size_t k = 0; k < sets_.size(); ++k) {
+    const SetSnapshot& s = frame.at(k);
+    std::ostringstream name;
+    name << sets_[k] << "/" << sets_[k] << "_" << std::setw(6) << std::setfill('0') << index
+         << ".vtu";
+    write_vtu(s, (fs::path(dir_) / name.str()).string());
+    entries_[k].emplace_back(s.time, name.str());
+
+    std::ostringstream pvd;
+    pvd << "<?xml version=\"1.0\"?>\n"
+        << "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
+        << "  <Collection>\n";
+    pvd << std::setprecision(17);
+    for (const auto& [t, file] : entries_[k])
+      pvd << "    <DataSet timestep=\"" << t << "\" group=\"\" part=\"0\" file=\"" << file
+          << "\"/>\n";
+    pvd << "  </Collection>\n</VTKFile>\n";
+    write_text_atomic((fs::path(dir_) / (sets_[k] + ".pvd")).string(), pvd.str());
+  }
+  ++frames_;
+}
+
+BackgroundWriter::BackgroundWriter() : thread_([this] { loop(); }) {}
+
+BackgroundWriter::~BackgroundWriter() {
+  {
+    std::lock_guard<std::mutex> lock(m_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void BackgroundWriter::loop() {
+  std::unique_lock<std::mutex> lock(m_);
+  for (;;) {
+    cv_.wait(lock, [this] { return stop_ || busy_; });
+    if (busy_) {
+      auto job = std::move(job_);
+      lock.unlock();
+      try {
+        job();
+      } catch (...) {
+        lock.lock();
+        if (!error_) error_ = std::current_exception();
+        lock.unlock();
+      }
+      lock.lock();
+      busy_ = false;
+      cv_.notify_all();
+    } else if (stop_) {
+      return;
+    }
+  }
+}
+
+void BackgroundWriter::submit(std::function<void()> job) {
+  std::unique_lock<std::mutex> lock(m_);
+  cv_.wait(lock, [this] { return !busy_; });
+  if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+  job_ = std::move(job);
+  busy_ = true;
+  cv_.notify_all();
+}
+
+void BackgroundWriter::finish() {
+  std::unique_lock<std::mutex> lock(m_);
+  cv_.wait(lock, [this] { return !busy_; });
+  if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+}
+
+}  // namespace upm

@@ -1,0 +1,152 @@
+// Particle storage: one ParticleSet per named set ("fluid", "walls", "slide", "box", ...), stored
+// as a structure of arrays. Every field is a named, typed, contiguous array registered once by the
+// engine or by the module that owns it and looked up once at set-up (never by name in a hot loop).
+// Vector fields hold D components; a 2D run carries no third component.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <typeinfo>
+#include <vector>
+
+#include "engine/types.hpp"
+
+namespace upm {
+
+// What a set is, decided by its name: the fluid is SPH water, walls are fixed boundary particles,
+// the others are DEM solids.
+enum class SetKind { Fluid, Wall, Solid };
+
+class FieldBase {
+ public:
+  FieldBase(std::string name, bool output) : name_(std::move(name)), output_(output) {}
+  virtual ~FieldBase() = default;
+  const std::string& name() const { return name_; }
+  bool output() const { return output_; }
+  virtual void resize(std::size_t n) = 0;
+  // New slot k takes the value of old slot order[k].
+  virtual void permute(const std::vector<Index>& order) = 0;
+  virtual const std::type_info& type() const = 0;
+
+ private:
+  std::string name_;
+  bool output_;
+};
+
+template <class T>
+class Field final : public FieldBase {
+ public:
+  using FieldBase::FieldBase;
+  std::vector<T> data;
+  void resize(std::size_t n) override { data.resize(n); }
+  void permute(const std::vector<Index>& order) override {
+    std::vector<T> out(order.size());
+    for (std::size_t k = 0; k < order.size(); ++k) out[k] = data[order[k]];
+    data.swap(out);
+  }
+  const std::type_info& type() const override { return typeid(T); }
+};
+
+template <int D>
+class ParticleSet {
+ public:
+  using V = Vec<D>;
+
+  ParticleSet(std::string name, SetKind kind) : name_(std::move(name)), kind_(kind) {
+    position_ = &add<V>("position", false);  // written as the VTU points
+    velocity_ = &add<V>("velocity", true);
+    acceleration_ = &add<V>("acceleration", false);
+    mass_ = &add<double>("mass", true);
+    density_ = &add<double>("density", true);
+    id_ = &add<Id>("id", true);
+  }
+  ParticleSet(const ParticleSet&) = delete;
+  ParticleSet& operator=(const ParticleSet&) = delete;
+
+  const std::string& name() const { return name_; }
+  SetKind kind() const { return kind_; }
+  bool moving() const { return kind_ != SetKind::Wall; }
+  std::size_t size() const { return n_; }
+
+  // Registers a field (or returns the existing one of the same type). The returned reference stays
+  // valid for the life of the set; its contents move on reorder().
+  template <class T>
+  std::vector<T>& add(const std::string& name, bool output) {
+    auto it = fields_.find(name);
+    if (it != fields_.end()) {
+      if (it->second->type() != typeid(T))
+        throw std::logic_error("field '" + name + "' of set '" + name_ + "' registered twice " +
+                               "with different types");
+      return static_cast<Field<T>&>(*it->second).data;
+    }
+    auto f = std::make_unique<Field<T>>(name, output);
+    f->resize(n_);
+    auto& data = f->data;
+    order_.push_back(f.get());
+    fields_.emplace(name, std::move(f));
+    return data;
+  }
+
+  template <class T>
+  std::vector<T>& get(const std::string& name) {
+    auto it = fields_.find(name);
+    if (it == fields_.end() || it->second->type() != typeid(T))
+      throw std::logic_error("set '" + name_ + "' has no field '" + name + "' of that type");
+    return static_cast<Field<T>&>(*it->second).data;
+  }
+  bool has(const std::string& name) const { return fields_.count(name) != 0; }
+
+  void resize(std::size_t n) {
+    n_ = n;
+    for (auto* f : order_) f->resize(n);
+  }
+  void reorder(const std::vector<Index>& order) {
+    for (auto* f : order_) f->permute(order);
+  }
+  // Fields in registration order (deterministic output layout).
+  const std::vector<FieldBase*>& fields() const { return order_; }
+
+  // The fields every set has, as direct references.
+  std::vector<V>& position() { return *position_; }
+  std::vector<V>& velocity() { return *velocity_; }
+  std::vector<V>& acceleration() { return *acceleration_; }
+  std::vector<double>& mass() { return *mass_; }
+  std::vector<double>& density() { return *density_; }
+  std::vector<Id>& id() { return *id_; }
+  const std::vector<V>& position() const { return *position_; }
+  const std::vector<V>& velocity() const { return *velocity_; }
+  const std::vector<double>& mass() const { return *mass_; }
+  const std::vector<Id>& id() const { return *id_; }
+
+  // Extra acceleration accumulators (written by modules, summed by the integrator) and
+  // integrated scalar pairs (value += dt * rate), registered by modules at set-up.
+  std::vector<std::vector<V>*> acceleration_sources;
+  // The integrator keeps the previous rate in the field "<rate>_prev", so it moves with reorders.
+  struct Integrated {
+    std::vector<double>* value;
+    std::vector<double>* rate;
+    std::vector<double>* rate_prev;
+  };
+  std::vector<Integrated> integrated;
+  void add_integrated(const std::string& value, const std::string& rate) {
+    integrated.push_back({&add<double>(value, true), &add<double>(rate, false),
+                          &add<double>(rate + "_prev", false)});
+  }
+
+ private:
+  std::string name_;
+  SetKind kind_;
+  std::size_t n_ = 0;
+  std::map<std::string, std::unique_ptr<FieldBase>> fields_;
+  std::vector<FieldBase*> order_;
+  std::vector<V>* position_;
+  std::vector<V>* velocity_;
+  std::vector<V>* acceleration_;
+  std::vector<double>* mass_;
+  std::vector<double>* density_;
+  std::vector<Id>* id_;
+};
+
+}  // namespace upm

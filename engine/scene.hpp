@@ -1,0 +1,81 @@
+// A scene: the resolved configuration, the particle sets it defines, the neighbour grid and the
+// modules that act on them, plus the time state. Built from a resolved config by build_scene(),
+// which runs every consistency check a schema cannot express before anything is written.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "engine/module.hpp"
+#include "engine/neighbour_grid.hpp"
+#include "engine/particles.hpp"
+#include "engine/schema.hpp"
+
+namespace upm {
+
+// Fixed particle-set names and what they are. "fluid" is the water in every scene.
+struct SetName {
+  const char* name;
+  SetKind kind;
+  const char* doc;
+};
+const std::vector<SetName>& set_names();
+
+// The JSON Schema of a scene in `dim` dimensions, with every registered module's parameters.
+schema::Json scene_schema(int dim, const Registry& registry);
+
+template <int D>
+class Scene {
+ public:
+  using V = Vec<D>;
+
+  schema::Json config;  // resolved
+  double spacing = 0;   // initial particle spacing dx [m]
+  double h = 0;         // smoothing length [m]
+  V gravity = V::Zero();
+  V domain_lo = V::Zero(), domain_hi = V::Zero();
+  double cfl = 0.2, dt_max = 1e-3, end_time = 0, output_interval = 1;
+  int reorder_interval = 25;
+
+  std::vector<std::unique_ptr<ParticleSet<D>>> sets;
+  std::vector<std::unique_ptr<Module<D>>> modules;
+  NeighbourGrid<D> grid;
+  std::vector<typename NeighbourGrid<D>::Binned> binned;  // parallel to `sets`
+
+  // Time state.
+  double time = 0;
+  double dt = 0;  // the step being taken (or the last one taken)
+  long long step = 0;
+
+  ParticleSet<D>* find(const std::string& name) {
+    for (auto& s : sets)
+      if (s->name() == name) return s.get();
+    return nullptr;
+  }
+  std::size_t index_of(const ParticleSet<D>& set) const {
+    for (std::size_t k = 0; k < sets.size(); ++k)
+      if (sets[k].get() == &set) return k;
+    return sets.size();
+  }
+  const typename NeighbourGrid<D>::Binned& cells(const ParticleSet<D>& set) const {
+    return binned[index_of(set)];
+  }
+  std::size_t particle_count() const {
+    std::size_t n = 0;
+    for (const auto& s : sets) n += s->size();
+    return n;
+  }
+
+  // Bins every moving set (fixed sets once) and, every reorder_interval steps, permutes each set's
+  // memory into (cell, id) order for locality.
+  void rebuild_neighbours();
+
+ private:
+  bool binned_once_ = false;
+};
+
+template <int D>
+std::unique_ptr<Scene<D>> build_scene(const schema::Json& resolved, const Registry& registry);
+
+}  // namespace upm

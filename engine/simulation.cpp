@@ -1,0 +1,328 @@
+#include "engine/simulation.hpp"
+
+#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/parallel_reduce.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+#include "engine/errors.hpp"
+#include "engine/output.hpp"
+#include "engine/version.hpp"
+
+namespace upm {
+
+namespace fs = std::filesystem;
+using schema::Json;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Sum over [0, n) whose result does not depend on the thread count.
+template <class F>
+double deterministic_sum(std::size_t n, F&& term) {
+  return tbb::parallel_deterministic_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 4096), 0.0,
+      [&](const tbb::blocked_range<std::size_t>& r, double acc) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) acc += term(i);
+        return acc;
+      },
+      [](double a, double b) { return a + b; });
+}
+
+std::string format_duration(double s) {
+  if (!std::isfinite(s) || s < 0) return "--:--:--";
+  const long t = static_cast<long>(s + 0.5);
+  std::ostringstream os;
+  os << t / 3600 << ":" << std::setw(2) << std::setfill('0') << (t / 60) % 60 << ":"
+     << std::setw(2) << t % 60;
+  return os.str();
+}
+
+}  // namespace
+
+template <int D>
+struct Simulation<D>::Output {
+  SeriesWriter series;
+  BackgroundWriter background;
+  double last_frame_time = -1;
+  Output(const std::string& dir, const std::vector<std::string>& sets) : series(dir, sets) {}
+};
+
+template <int D>
+Simulation<D>::Simulation(std::unique_ptr<Scene<D>> scene, RunOptions options)
+    : scene_(std::move(scene)), opt_(std::move(options)) {}
+
+template <int D>
+Simulation<D>::~Simulation() = default;
+
+template <int D>
+void Simulation<D>::build_graph() {
+  Scene<D>& sc = *scene_;
+  std::vector<std::string> kinematics;
+  for (const auto& s : sc.sets) {
+    kinematics.push_back(s->name() + "/position");
+    kinematics.push_back(s->name() + "/velocity");
+  }
+  graph_.add(
+      "integrator/drift", GraphLevel::Drift,
+      [this] {
+        if (!first_evaluation_) integrator_.drift(*scene_);
+      },
+      kinematics);
+  graph_.add("neighbours", GraphLevel::Neighbours, [this] { scene_->rebuild_neighbours(); });
+  for (auto& m : sc.modules) {
+    Module<D>* raw = m.get();
+    graph_.add(
+        raw->key(), raw->stage() == NodeStage::PrePass ? GraphLevel::PrePass : GraphLevel::Physics,
+        [this, raw] { raw->compute(*scene_); }, raw->writes());
+  }
+  std::vector<std::string> accelerations;
+  for (const auto& s : sc.sets) accelerations.push_back(s->name() + "/acceleration");
+  graph_.add(
+      "integrator/kick", GraphLevel::Kick,
+      [this] { integrator_.kick(*scene_, first_evaluation_); }, accelerations);
+  graph_.build();
+}
+
+template <int D>
+double Simulation<D>::choose_dt(double next_stop, std::string& binding) {
+  Scene<D>& sc = *scene_;
+  double dt = sc.dt_max;
+  binding = "/time/dt_max";
+  std::vector<DtLimit> limits;
+  for (const auto& m : sc.modules) m->dt_limits(limits);
+  for (const auto& l : limits) {
+    const double v = l.scaled ? sc.cfl * l.dt : l.dt;
+    if (v < dt) dt = v, binding = l.name;
+  }
+  const double remaining = next_stop - sc.time;
+  if (dt >= remaining * (1.0 - 1e-12)) {
+    dt = remaining;
+  } else if (2.0 * dt > remaining) {
+    dt = 0.5 * remaining;  // two even steps instead of one full and one sliver
+  }
+  return dt;
+}
+
+template <int D>
+Json Simulation<D>::budget() const {
+  const Scene<D>& sc = *scene_;
+  double kinetic = 0, potential = 0;
+  Json mass = Json::object();
+  for (const auto& s : sc.sets) {
+    const auto& m = s->mass();
+    const auto& v = s->velocity();
+    const auto& x = s->position();
+    mass[s->name()] = deterministic_sum(s->size(), [&](std::size_t i) { return m[i]; });
+    if (!s->moving()) continue;
+    kinetic += deterministic_sum(s->size(), [&](std::size_t i) {
+      return 0.5 * m[i] * v[i].squaredNorm();
+    });
+    potential += deterministic_sum(s->size(), [&](std::size_t i) {
+      return -m[i] * sc.gravity.dot(x[i]);
+    });
+  }
+  double stored = 0;
+  for (const auto& mod : sc.modules) stored += mod->stored_energy(sc);
+  return {{"time", sc.time},
+          {"mass", mass},
+          {"kinetic", kinetic},
+          {"potential", potential},
+          {"stored", stored},
+          {"total", kinetic + potential + stored}};
+}
+
+template <int D>
+void Simulation<D>::write_frame(int index) {
+  if (!out_) return;
+  std::vector<SetSnapshot> frame;
+  for (const auto& s : scene_->sets) frame.push_back(snapshot<D>(*s, scene_->time));
+  out_->last_frame_time = scene_->time;
+  auto shared = std::make_shared<std::vector<SetSnapshot>>(std::move(frame));
+  Output* o = out_.get();
+  o->background.submit([o, shared, index] { o->series.write(*shared, index); });
+}
+
+template <int D>
+void Simulation<D>::progress(double wall, bool final) {
+  if (!opt_.log) return;
+  const Scene<D>& sc = *scene_;
+  if (!final && wall - last_progress_ < (opt_.progress_tty ? 0.25 : 10.0)) return;
+  last_progress_ = wall;
+  const double rate = wall > 0 ? static_cast<double>(sc.particle_count()) * sc.step / wall : 0;
+  const double eta = sc.time > 0 ? wall * (sc.end_time - sc.time) / sc.time : NAN;
+  std::ostringstream os;
+  os << "t = " << std::fixed << std::setprecision(4) << sc.time << " / " << sc.end_time
+     << " s  step " << sc.step << "  dt = " << std::scientific << std::setprecision(2) << sc.dt
+     << " s (" << binding_ << ")  " << std::fixed << std::setprecision(2) << rate / 1e6
+     << " M particle-steps/s  ETA " << format_duration(eta);
+  if (opt_.progress_tty)
+    *opt_.log << "\r" << os.str() << "   " << (final ? "\n" : "") << std::flush;
+  else
+    *opt_.log << "[upm] " << os.str() << "\n" << std::flush;
+}
+
+template <int D>
+RunReport Simulation<D>::run() {
+  Scene<D>& sc = *scene_;
+  RunReport report;
+  std::vector<std::string> names;
+  for (const auto& s : sc.sets) names.push_back(s->name());
+  if (!opt_.out_dir.empty()) {
+    std::error_code ec;
+    fs::create_directories(opt_.out_dir, ec);
+    if (ec) throw IoError(opt_.out_dir, "cannot create the output directory: " + ec.message());
+    write_text_atomic((fs::path(opt_.out_dir) / "resolved_config.json").string(),
+                      sc.config.dump(2) + "\n");
+    out_ = std::make_unique<Output>(opt_.out_dir, names);
+  }
+  build_graph();
+  if (opt_.log) {
+    *opt_.log << "[upm] " << D << "D scene:";
+    for (const auto& s : sc.sets) *opt_.log << " " << s->name() << " (" << s->size() << ")";
+    *opt_.log << "; h = " << sc.h << " m; integrator: " << LeapfrogKDK<D>::name << "\n[upm] graph:";
+    for (const auto& e : graph_.edges()) *opt_.log << "  " << e << ";";
+    *opt_.log << "\n" << std::flush;
+  }
+
+  std::map<std::string, long long> binding_counts;
+  double dt_lo = INFINITY, dt_hi = 0;
+  std::string status = "completed", error;
+  const Json start = [&] {
+    sc.dt = 0;
+    graph_.fire();  // the evaluation at t = 0: a_0 and the modules' initial rates
+    first_evaluation_ = false;
+    return budget();
+  }();
+  write_frame(0);
+  int frame = 1;
+  long long k_out = 1;
+  const auto wall0 = Clock::now();
+  try {
+    while (sc.time < sc.end_time) {
+      if (opt_.stop_signal && opt_.stop_signal->load() != 0) {
+        report.signal = opt_.stop_signal->load();
+        status = "interrupted";
+        break;
+      }
+      const double next_output = static_cast<double>(k_out) * sc.output_interval;
+      const double next_stop = std::min(next_output, sc.end_time);
+      sc.dt = choose_dt(next_stop, binding_);
+      const bool snapped = sc.dt == next_stop - sc.time;
+      graph_.fire();
+      ++sc.step;
+      sc.time = snapped ? next_stop : sc.time + sc.dt;
+      ++binding_counts[binding_];
+      dt_lo = std::min(dt_lo, sc.dt);
+      dt_hi = std::max(dt_hi, sc.dt);
+      if (sc.time >= next_output) {
+        write_frame(frame++);
+        ++k_out;
+      } else if (sc.time >= sc.end_time) {
+        write_frame(frame++);
+      }
+      progress(seconds_since(wall0), false);
+    }
+  } catch (RunError& e) {
+    e.step = sc.step + 1;
+    e.time = sc.time;
+    status = "failed";
+    error = e.what();
+    if (out_) {
+      try {
+        out_->background.finish();
+      } catch (...) {
+      }
+    }
+    throw;
+  }
+  const double wall = seconds_since(wall0);
+  if (out_ && out_->last_frame_time != sc.time) write_frame(frame++);
+  progress(wall, true);
+  if (out_) out_->background.finish();
+
+  const Json end = budget();
+  Json nodes = Json::object();
+  for (const auto& t : graph_.timings()) nodes[t.name] = t.seconds;
+  Json bindings = Json::object();
+  for (const auto& [name, count] : binding_counts) bindings[name] = count;
+  std::size_t fluid = 0;
+  Json per_set = Json::object();
+  for (const auto& s : sc.sets) {
+    per_set[s->name()] = s->size();
+    if (s->kind() == SetKind::Fluid) fluid += s->size();
+  }
+  const auto particles = sc.particle_count();
+  Json summary = {
+      {"status", status},
+      {"upm_version", UPM_VERSION},
+      {"config", opt_.config_path},
+      {"dimension", D},
+      {"particles", particles},
+      {"fluid_particles", fluid},
+      {"sets", per_set},
+      {"steps", sc.step},
+      {"integrator", LeapfrogKDK<D>::name},
+      {"force_evaluations_per_step", LeapfrogKDK<D>::force_evaluations_per_step},
+      {"simulated_time", sc.time},
+      {"wall_time_s", wall},
+      {"particle_steps_per_second",
+       wall > 0 ? static_cast<double>(particles) * static_cast<double>(sc.step) / wall : 0.0},
+      {"threads", tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)},
+      {"node_seconds", nodes},
+      {"dt_s", {{"min", sc.step ? dt_lo : 0.0}, {"max", dt_hi}, {"binding_steps", bindings}}},
+      {"frames", frame},
+      {"units", D == 2 ? "per unit thickness: mass kg/m, energy J/m" : "mass kg, energy J"},
+      {"budget",
+       {{"start", start},
+        {"end", end},
+        {"dissipated", start["total"].get<double>() - end["total"].get<double>()}}},
+  };
+  if (!error.empty()) summary["error"] = error;
+  if (!opt_.out_dir.empty())
+    write_text_atomic((fs::path(opt_.out_dir) / "summary.json").string(), summary.dump(2) + "\n");
+  report.summary = summary;
+  return report;
+}
+
+template class Simulation<2>;
+template class Simulation<3>;
+
+void check_output_dir(const std::string& dir) {
+  std::error_code ec;
+  fs::path p = fs::absolute(dir, ec);
+  if (ec) throw UsageError("--out " + dir + ": invalid path");
+  if (fs::exists(p, ec)) {
+    if (!fs::is_directory(p, ec)) throw UsageError("--out " + dir + ": exists and is not a directory");
+    if (::access(p.c_str(), W_OK | X_OK) != 0)
+      throw UsageError("--out " + dir + ": directory is not writable");
+    return;
+  }
+  // The nearest existing ancestor must be a writable directory.
+  fs::path q = p.parent_path();
+  while (!q.empty() && !fs::exists(q, ec)) q = q.parent_path();
+  if (q.empty() || !fs::is_directory(q, ec))
+    throw UsageError("--out " + dir + ": cannot be created (" + q.string() +
+                     " is not a directory)");
+  if (::access(q.c_str(), W_OK | X_OK) != 0)
+    throw UsageError("--out " + dir + ": cannot be created (" + q.string() + " is not writable)");
+}
+
+RunReport run_config(const Json& resolved, const Registry& registry, const RunOptions& options) {
+  if (resolved["dimension"].get<int>() == 3)
+    return Simulation<3>(build_scene<3>(resolved, registry), options).run();
+  return Simulation<2>(build_scene<2>(resolved, registry), options).run();
+}
+
+}  // namespace upm

@@ -1,0 +1,66 @@
+// The time loop: builds the step graph once, fires it every step, chooses dt from the limits the
+// modules report, writes frames, progress, resolved_config.json and summary.json.
+#pragma once
+
+#include <atomic>
+#include <iosfwd>
+#include <memory>
+#include <string>
+
+#include "engine/integrator.hpp"
+#include "engine/scene.hpp"
+#include "engine/step_graph.hpp"
+
+namespace upm {
+
+struct RunOptions {
+  std::string out_dir;      // created by the run; "" writes nothing (tests)
+  std::string config_path;  // for the summary
+  std::ostream* log = nullptr;  // progress and log lines; nullptr: silent
+  bool progress_tty = false;    // redraw one progress line instead of printing log lines
+  const std::atomic<int>* stop_signal = nullptr;  // non-zero: finish the step and stop cleanly
+};
+
+struct RunReport {
+  schema::Json summary;
+  int signal = 0;  // the signal that stopped the run, 0 if it ran to the end
+};
+
+template <int D>
+class Simulation {
+ public:
+  Simulation(std::unique_ptr<Scene<D>> scene, RunOptions options);
+  ~Simulation();
+  // Runs to /time/end (or to a stop signal). Throws RunError (with step and time filled in) or
+  // IoError; frames written before the failure stay a valid series.
+  RunReport run();
+
+  Scene<D>& scene() { return *scene_; }
+  const StepGraph& graph() const { return graph_; }
+
+ private:
+  void build_graph();
+  double choose_dt(double next_stop, std::string& binding);
+  schema::Json budget() const;
+  void write_frame(int index);
+  void progress(double wall, bool final);
+
+  std::unique_ptr<Scene<D>> scene_;
+  RunOptions opt_;
+  StepGraph graph_;
+  LeapfrogKDK<D> integrator_;
+  bool first_evaluation_ = true;
+  struct Output;
+  std::unique_ptr<Output> out_;
+  double last_progress_ = -1e9;
+  std::string binding_;
+};
+
+// Checks that `dir` exists and is writable, or can be created; creates nothing. Throws UsageError.
+void check_output_dir(const std::string& dir);
+
+// Builds the scene for the config's dimension and runs it.
+RunReport run_config(const schema::Json& resolved, const Registry& registry,
+                     const RunOptions& options);
+
+}  // namespace upm
