@@ -42,8 +42,8 @@ int run_dimension(const schema::Json& resolved, const Registry& registry, const 
   }
   check_output_dir(rq.out_dir);
   if (rq.validate_only) {
-    err << "[upm] " << rq.config << ": valid (" << scene->particle_count() << " particles, "
-        << D << "D); output would go to " << rq.out_dir << "\n";
+    err << "[upm] " << rq.config << ": valid (" << scene->particle_count() << " particles, " << D
+        << "D); output would go to " << rq.out_dir << "\n";
     return 0;
   }
   RunOptions opt;
@@ -55,8 +55,8 @@ int run_dimension(const schema::Json& resolved, const Registry& registry, const 
   Simulation<D> sim(std::move(scene), opt);
   const RunReport report = sim.run();
   const auto& s = report.summary;
-  err << "[upm] " << s["status"].get<std::string>() << ": " << s["steps"] << " steps to t = "
-      << s["simulated_time"] << " s in " << s["wall_time_s"] << " s wall ("
+  err << "[upm] " << s["status"].get<std::string>() << ": " << s["steps"]
+      << " steps to t = " << s["simulated_time"] << " s in " << s["wall_time_s"] << " s wall ("
       << s["particle_steps_per_second"].get<double>() / 1e6 << " M particle-steps/s, "
       << s["threads"] << " threads); output in " << rq.out_dir << "\n";
   if (report.signal != 0) {
@@ -77,8 +77,7 @@ void install_signal_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
-int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out,
-            std::ostream& err) {
+int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, std::ostream& err) {
   CLI::App app{"UPM: the unified particle method engine (SPH water, DEM solids, Darcy coupling)",
                "upm-engine"};
   Request rq;
@@ -127,19 +126,21 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out,
       return 2;
     }
     schema::Json doc = load_config_file(rq.config);
-    for (const auto& o : overrides) apply_override(doc, o);
+    for (const auto& o : overrides)
+      apply_override(doc, o);
     if (print_schema) {
       out << scene_schema(config_dimension(doc), registry).dump(2) << "\n";
       return 0;
     }
     const schema::Json resolved = resolve_config(std::move(doc), registry);
     if (rq.out_dir.empty())
-      rq.out_dir = (std::filesystem::path("out") / std::filesystem::path(rq.config).stem()).string();
+      rq.out_dir =
+          (std::filesystem::path("out") / std::filesystem::path(rq.config).stem()).string();
 
     std::unique_ptr<tbb::global_control> control;
     if (threads > 0)
-      control = std::make_unique<tbb::global_control>(
-          tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads));
+      control = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                      static_cast<std::size_t>(threads));
     if (resolved["dimension"].get<int>() == 3)
       return run_dimension<3>(resolved, registry, rq, out, err);
     return run_dimension<2>(resolved, registry, rq, out, err);

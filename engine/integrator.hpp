@@ -67,10 +67,13 @@ class LeapfrogKDK {
       const bool moving = s.moving();
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
         if (moving) {
-          for (std::size_t i = r.begin(); i != r.end(); ++i) a[i] = g;
+          for (std::size_t i = r.begin(); i != r.end(); ++i)
+            a[i] = g;
           for (const auto* src : s.acceleration_sources)
-            for (std::size_t i = r.begin(); i != r.end(); ++i) a[i] += (*src)[i];
-          for (std::size_t i = r.begin(); i != r.end(); ++i) v[i] += 0.5 * dt * a[i];
+            for (std::size_t i = r.begin(); i != r.end(); ++i)
+              a[i] += (*src)[i];
+          for (std::size_t i = r.begin(); i != r.end(); ++i)
+            v[i] += 0.5 * dt * a[i];
         }
         if (first) return;
         for (std::size_t f = 0; f < s.integrated.size(); ++f) {

@@ -29,8 +29,8 @@ class NeighbourGrid {
 
   // The binned state of one particle set.
   struct Binned {
-    std::vector<Index> cell_start;  // ncells + 1 entries
-    std::vector<Index> sorted;      // particle slots in (cell, id) order
+    std::vector<Index> cell_start;    // ncells + 1 entries
+    std::vector<Index> sorted;        // particle slots in (cell, id) order
     std::vector<std::uint32_t> cell;  // cell of each slot
   };
 
@@ -66,7 +66,8 @@ class NeighbourGrid {
   }
   std::size_t linear(const std::array<int, D>& c) const {
     std::size_t k = static_cast<std::size_t>(c[D - 1]);
-    for (int d = D - 2; d >= 0; --d) k = k * static_cast<std::size_t>(n_[d]) + c[d];
+    for (int d = D - 2; d >= 0; --d)
+      k = k * static_cast<std::size_t>(n_[d]) + c[d];
     return k;
   }
 
@@ -85,11 +86,14 @@ class NeighbourGrid {
     if (outside) report_outside(x, id);
 
     b.cell_start.assign(ncells_ + 1, 0);
-    for (std::size_t i = 0; i < n; ++i) ++b.cell_start[b.cell[i] + 1];
-    for (std::size_t c = 0; c < ncells_; ++c) b.cell_start[c + 1] += b.cell_start[c];
+    for (std::size_t i = 0; i < n; ++i)
+      ++b.cell_start[b.cell[i] + 1];
+    for (std::size_t c = 0; c < ncells_; ++c)
+      b.cell_start[c + 1] += b.cell_start[c];
     b.sorted.resize(n);
     std::vector<Index> fill(b.cell_start.begin(), b.cell_start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) b.sorted[fill[b.cell[i]]++] = static_cast<Index>(i);
+    for (std::size_t i = 0; i < n; ++i)
+      b.sorted[fill[b.cell[i]]++] = static_cast<Index>(i);
     // Inside each cell, order by id (rows are short and nearly sorted: insertion sort).
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ncells_, 4096), [&](const auto& r) {
       for (std::size_t c = r.begin(); c != r.end(); ++c) {
@@ -98,7 +102,8 @@ class NeighbourGrid {
         for (std::size_t k = 1; k < len; ++k) {
           const Index v = row[k];
           std::size_t m = k;
-          for (; m > 0 && id[row[m - 1]] > id[v]; --m) row[m] = row[m - 1];
+          for (; m > 0 && id[row[m - 1]] > id[v]; --m)
+            row[m] = row[m - 1];
           row[m] = v;
         }
       }
@@ -143,7 +148,8 @@ class NeighbourGrid {
     for (std::size_t i = 0; i < x.size(); ++i)
       if (!inside(x[i]) && (worst < 0 || id[i] < worst)) worst = id[i], slot = i;
     std::string pos;
-    for (int d = 0; d < D; ++d) pos += (d ? ", " : "") + std::to_string(x[slot][d]);
+    for (int d = 0; d < D; ++d)
+      pos += (d ? ", " : "") + std::to_string(x[slot][d]);
     const bool finite = x[slot].allFinite();
     throw RunError("neighbours", worst,
                    finite ? "particle left the domain at (" + pos +

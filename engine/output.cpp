@@ -34,7 +34,8 @@ SetSnapshot snapshot(const ParticleSet<D>& set, double time) {
   s.points.assign(3 * s.n, 0.0);
   const auto& x = set.position();
   for (std::size_t i = 0; i < s.n; ++i)
-    for (int d = 0; d < D; ++d) s.points[3 * i + d] = x[i][d];
+    for (int d = 0; d < D; ++d)
+      s.points[3 * i + d] = x[i][d];
   for (const FieldBase* f : set.fields()) {
     if (!f->output()) continue;
     if (f->type() == typeid(double)) {
@@ -44,7 +45,8 @@ SetSnapshot snapshot(const ParticleSet<D>& set, double time) {
       const auto& v = static_cast<const Field<Vec<D>>*>(f)->data;
       SetSnapshot::Array a{f->name(), 3, std::vector<double>(3 * s.n, 0.0)};
       for (std::size_t i = 0; i < s.n; ++i)
-        for (int d = 0; d < D; ++d) a.values[3 * i + d] = v[i][d];
+        for (int d = 0; d < D; ++d)
+          a.values[3 * i + d] = v[i][d];
       s.arrays.push_back(std::move(a));
     } else if (f->type() == typeid(Id)) {
       const auto& v = static_cast<const Field<Id>*>(f)->data;

@@ -43,7 +43,8 @@ class Field final : public FieldBase {
   void resize(std::size_t n) override { data.resize(n); }
   void permute(const std::vector<Index>& order) override {
     std::vector<T> out(order.size());
-    for (std::size_t k = 0; k < order.size(); ++k) out[k] = data[order[k]];
+    for (std::size_t k = 0; k < order.size(); ++k)
+      out[k] = data[order[k]];
     data.swap(out);
   }
   const std::type_info& type() const override { return typeid(T); }
@@ -100,10 +101,12 @@ class ParticleSet {
 
   void resize(std::size_t n) {
     n_ = n;
-    for (auto* f : order_) f->resize(n);
+    for (auto* f : order_)
+      f->resize(n);
   }
   void reorder(const std::vector<Index>& order) {
-    for (auto* f : order_) f->permute(order);
+    for (auto* f : order_)
+      f->permute(order);
   }
   // Fields in registration order (deterministic output layout).
   const std::vector<FieldBase*>& fields() const { return order_; }

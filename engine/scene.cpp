@@ -3,6 +3,7 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <sstream>
 
 #include "engine/errors.hpp"
 
@@ -36,13 +37,12 @@ Json set_schema(int dim, const std::string& doc) {
       {{"min", point(dim, "lower corner"), true},
        {"max", point(dim, "upper corner"), true},
        {"velocity", velocity}});
-  Json single = schema::object("one particle", {{"position", point(dim, "position"), true},
-                                                {"velocity", velocity}});
+  Json single = schema::object(
+      "one particle", {{"position", point(dim, "position"), true}, {"velocity", velocity}});
   return schema::object(
       doc,
       {{"notes", schema::string("free text")},
-       {"density", schema::number({.doc = "material density", .unit = "kg/m^3", .gt = 0.0}),
-        true},
+       {"density", schema::number({.doc = "material density", .unit = "kg/m^3", .gt = 0.0}), true},
        {"blocks", schema::array(block, "boxes filled with particles")},
        {"points", schema::array(single, "single particles")}});
 }
@@ -70,14 +70,22 @@ template <int D>
 Vec<D> vec_at(const Json& j, const std::string& ptr) {
   const Json& a = j.at(Json::json_pointer(ptr));
   Vec<D> v;
-  for (int d = 0; d < D; ++d) v[d] = a[d].get<double>();
+  for (int d = 0; d < D; ++d)
+    v[d] = a[d].get<double>();
   return v;
+}
+
+std::string num(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
 }
 
 template <int D>
 std::string format(const Vec<D>& v) {
   std::string s = "[";
-  for (int d = 0; d < D; ++d) s += (d ? ", " : "") + std::to_string(v[d]);
+  for (int d = 0; d < D; ++d)
+    s += (d ? ", " : "") + num(v[d]);
   return s + "]";
 }
 
@@ -98,9 +106,9 @@ void fill_set(ParticleSet<D>& set, const Json& cfg, const std::string& ptr, cons
   auto check_inside = [&](const Vec<D>& p, const std::string& where) {
     for (int d = 0; d < D; ++d)
       if (p[d] < sc.domain_lo[d] - 1e-12 || p[d] > sc.domain_hi[d] + 1e-12)
-        throw ConfigError(where + "/" + std::to_string(d),
-                          "lies outside the domain " + format<D>(sc.domain_lo) + " - " +
-                              format<D>(sc.domain_hi));
+        throw ConfigError(
+            where + "/" + std::to_string(d),
+            "lies outside the domain " + format<D>(sc.domain_lo) + " - " + format<D>(sc.domain_hi));
   };
   for (std::size_t b = 0; b < s["blocks"].size(); ++b) {
     const std::string bp = ptr + "/blocks/" + std::to_string(b);
@@ -111,11 +119,11 @@ void fill_set(ParticleSet<D>& set, const Json& cfg, const std::string& ptr, cons
     for (int d = 0; d < D; ++d) {
       if (!(hi[d] > lo[d]))
         throw ConfigError(bp + "/max/" + std::to_string(d),
-                          "must be greater than min (" + std::to_string(lo[d]) + ")");
+                          "must be greater than min (" + num(lo[d]) + ")");
       n[d] = lattice_count(hi[d] - lo[d], dx);
       if (n[d] < 1)
         throw ConfigError(bp + "/max/" + std::to_string(d),
-                          "block is thinner than one spacing (" + std::to_string(dx) + " m)");
+                          "block is thinner than one spacing (" + num(dx) + " m)");
       total *= n[d];
     }
     check_inside(lo, bp + "/min");
@@ -125,9 +133,11 @@ void fill_set(ParticleSet<D>& set, const Json& cfg, const std::string& ptr, cons
     std::array<long, D> i{};
     for (long k = 0; k < total; ++k) {
       long rem = k;
-      for (int d = 0; d < D; ++d) i[d] = rem % n[d], rem /= n[d];
+      for (int d = 0; d < D; ++d)
+        i[d] = rem % n[d], rem /= n[d];
       Vec<D> p;
-      for (int d = 0; d < D; ++d) p[d] = lo[d] + (static_cast<double>(i[d]) + 0.5) * dx;
+      for (int d = 0; d < D; ++d)
+        p[d] = lo[d] + (static_cast<double>(i[d]) + 0.5) * dx;
       x.push_back(p);
       v.push_back(vel);
     }
@@ -160,7 +170,8 @@ Json scene_schema(int dim, const Registry& registry) {
   gravity["default"] = dim == 2 ? Json::array({0.0, -9.81}) : Json::array({0.0, 0.0, -9.81});
 
   std::vector<Property> sets;
-  for (const auto& s : set_names()) sets.push_back({s.name, set_schema(dim, s.doc)});
+  for (const auto& s : set_names())
+    sets.push_back({s.name, set_schema(dim, s.doc)});
 
   return schema::object(
       "a UPM scene",
@@ -174,9 +185,10 @@ Json scene_schema(int dim, const Registry& registry) {
                                         .min = 1.0,
                                         .max = 3.0})},
           {"gravity", gravity},
-          {"domain", schema::object("the box particles must stay in (leaving it stops the run)",
-                                    {{"min", point(dim, "lower corner"), true},
-                                     {"max", point(dim, "upper corner"), true}}),
+          {"domain",
+           schema::object("the box particles must stay in (leaving it stops the run)",
+                          {{"min", point(dim, "lower corner"), true},
+                           {"max", point(dim, "upper corner"), true}}),
            true},
           {"time",
            schema::object(
@@ -187,23 +199,24 @@ Json scene_schema(int dim, const Registry& registry) {
                                         .def = 0.2,
                                         .max = 1.0,
                                         .gt = 0.0})},
-                {"dt_max", schema::number({.doc = "largest time step", .unit = "s",
-                                           .def = 1e-3, .gt = 0.0})}}),
+                {"dt_max",
+                 schema::number(
+                     {.doc = "largest time step", .unit = "s", .def = 1e-3, .gt = 0.0})}}),
            true},
           {"output",
-           schema::object("output control",
-                          {{"interval", schema::number({.doc = "simulated time between frames",
-                                                        .unit = "s",
-                                                        .gt = 0.0}),
-                            true}}),
+           schema::object(
+               "output control",
+               {{"interval",
+                 schema::number({.doc = "simulated time between frames", .unit = "s", .gt = 0.0}),
+                 true}}),
            true},
           {"neighbours",
-           schema::object("neighbour search",
-                          {{"reorder_interval",
-                            schema::integer({.doc = "steps between memory reorders by cell",
-                                             .def = 25,
-                                             .min = 1})}},
-                          true)},
+           schema::object(
+               "neighbour search",
+               {{"reorder_interval",
+                 schema::integer(
+                     {.doc = "steps between memory reorders by cell", .def = 25, .min = 1})}},
+               true)},
           {"sets", schema::object("particle sets, by fixed name", sets), true},
           {"modules", modules_schema(dim, registry)},
       });
@@ -226,7 +239,8 @@ void Scene<D>::rebuild_neighbours() {
     if (reorder || !binned_once_) {
       s.reorder(b.sorted);
       std::vector<std::uint32_t> cell(b.cell.size());
-      for (std::size_t i = 0; i < cell.size(); ++i) cell[i] = b.cell[b.sorted[i]];
+      for (std::size_t i = 0; i < cell.size(); ++i)
+        cell[i] = b.cell[b.sorted[i]];
       b.cell.swap(cell);
       std::iota(b.sorted.begin(), b.sorted.end(), Index{0});
     }
@@ -277,12 +291,14 @@ std::unique_ptr<Scene<D>> build_scene(const Json& cfg, const Registry& registry)
   }
 
   double radius = 2.0 * sc->h;
-  for (const auto& m : sc->modules) radius = std::max(radius, m->interaction_radius());
+  for (const auto& m : sc->modules)
+    radius = std::max(radius, m->interaction_radius());
   sc->grid.setup(sc->domain_lo, sc->domain_hi, radius);
   if (sc->grid.cell_count() > 400'000'000)
     throw ConfigError("/domain", "the domain holds " + std::to_string(sc->grid.cell_count()) +
                                      " neighbour cells; shrink it to what the physics needs");
-  for (auto& m : sc->modules) m->setup(*sc);
+  for (auto& m : sc->modules)
+    m->setup(*sc);
   return sc;
 }
 

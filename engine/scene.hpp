@@ -63,7 +63,8 @@ class Scene {
   }
   std::size_t particle_count() const {
     std::size_t n = 0;
-    for (const auto& s : sets) n += s->size();
+    for (const auto& s : sets)
+      n += s->size();
     return n;
   }
 

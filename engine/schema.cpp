@@ -26,7 +26,8 @@ void put(Json& s, const char* key, const std::optional<T>& v) {
 
 std::size_t edit_distance(const std::string& a, const std::string& b) {
   std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t j = 0; j <= b.size(); ++j)
+    row[j] = j;
   for (std::size_t i = 1; i <= a.size(); ++i) {
     std::size_t diag = row[0];
     row[0] = i;
@@ -39,7 +40,9 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
   return row[b.size()];
 }
 
-bool is_object_schema(const Json& s) { return s.contains("properties"); }
+bool is_object_schema(const Json& s) {
+  return s.contains("properties");
+}
 
 // Unknown keys and required keys, recursively. Values of the wrong type are left to valijson.
 void check_keys(const Json& doc, const Json& s, const std::string& ptr) {
@@ -57,7 +60,7 @@ void check_keys(const Json& doc, const Json& s, const std::string& ptr) {
         }
         std::string msg = "unknown key '" + key + "'";
         if (!best.empty()) msg += " (did you mean '" + best + "'?)";
-        msg += "; allowed here: " + allowed;
+        msg += allowed.empty() ? "; nothing is allowed here" : "; allowed here: " + allowed;
         throw ConfigError(ptr + "/" + escape_key(key), msg);
       }
       check_keys(value, props[key], ptr + "/" + escape_key(key));
@@ -68,7 +71,7 @@ void check_keys(const Json& doc, const Json& s, const std::string& ptr) {
         if (!doc.contains(key)) {
           const Json& p = props[key];
           std::string msg = "required key is missing";
-          if (p.contains("description")) msg += " (" + p["description"].get<std::string>() + ")";
+          if (p.contains("description")) msg += ": " + p["description"].get<std::string>();
           throw ConfigError(ptr + "/" + escape_key(key), msg);
         }
       }
@@ -93,7 +96,8 @@ void fill_defaults(Json& doc, const Json& s) {
       fill_defaults(doc[key], p);
     }
   } else if (s.contains("items") && doc.is_array()) {
-    for (auto& item : doc) fill_defaults(item, s["items"]);
+    for (auto& item : doc)
+      fill_defaults(item, s["items"]);
   }
 }
 
@@ -109,7 +113,8 @@ std::string describe(const Json& s) {
   std::string out;
   if (s.contains("enum")) {
     out = "one of";
-    for (const auto& e : s["enum"]) out += " " + e.dump();
+    for (const auto& e : s["enum"])
+      out += " " + e.dump();
     return out;
   }
   if (type == "number" || type == "integer") {
@@ -121,7 +126,8 @@ std::string describe(const Json& s) {
     if (s.contains("maximum")) bounds.push_back("<= " + format_number(s["maximum"].get<double>()));
     if (s.contains("exclusiveMaximum"))
       bounds.push_back("< " + format_number(s["exclusiveMaximum"].get<double>()));
-    for (std::size_t i = 0; i < bounds.size(); ++i) out += (i ? " and " : " ") + bounds[i];
+    for (std::size_t i = 0; i < bounds.size(); ++i)
+      out += (i ? " and " : " ") + bounds[i];
     if (s.contains("x-unit") && !s["x-unit"].get<std::string>().empty())
       out += " [" + s["x-unit"].get<std::string>() + "]";
     return out;
@@ -216,7 +222,8 @@ Json vector(int length, const Number& component) {
   put_doc(s, c.doc);
   if (c.def) s["default"] = Json::array();
   if (c.def)
-    for (int i = 0; i < length; ++i) s["default"].push_back(*c.def);
+    for (int i = 0; i < length; ++i)
+      s["default"].push_back(*c.def);
   c.doc.clear();
   c.def.reset();
   s["items"] = number(c);
@@ -227,7 +234,10 @@ Json vector(int length, const Number& component) {
 Json array(const Json& items, const std::string& doc, int min_items) {
   Json s = {{"type", "array"}, {"items", items}};
   put_doc(s, doc);
-  if (min_items > 0) s["minItems"] = min_items;
+  if (min_items > 0)
+    s["minItems"] = min_items;
+  else
+    s["default"] = Json::array();  // an optional list defaults to empty
   return s;
 }
 
@@ -277,10 +287,9 @@ void resolve(Json& doc, const Json& s) {
   valijson::adapters::NlohmannJsonAdapter doc_adapter(plain_doc);
   if (validator.validate(vschema, doc_adapter, &results)) return;
 
-  // Report the innermost failure: the one with the longest context.
-  valijson::ValidationResults::Error error, e;
-  while (results.popError(e))
-    if (e.context.size() > error.context.size()) error = e;
+  // valijson records the innermost failure first, then one line per enclosing value.
+  valijson::ValidationResults::Error error;
+  results.popError(error);
   const Located loc = locate(error.context, doc, s);
   std::string msg = "expected " + describe(*loc.schema) + ", got " + loc.value->dump();
   if (loc.schema->contains("description"))
@@ -294,7 +303,8 @@ void markdown_rows(const Json& s, const std::string& ptr, std::ostringstream& os
   if (is_object_schema(s)) {
     std::vector<std::string> required;
     if (s.contains("required"))
-      for (const auto& r : s["required"]) required.push_back(r.get<std::string>());
+      for (const auto& r : s["required"])
+        required.push_back(r.get<std::string>());
     for (const auto& [key, p] : s["properties"].items()) {
       const std::string child = ptr + "/" + escape_key(key);
       const bool req = std::find(required.begin(), required.end(), key) != required.end();
@@ -309,8 +319,8 @@ void markdown_rows(const Json& s, const std::string& ptr, std::ostringstream& os
       } else {
         std::string def = req ? "required" : (p.contains("default") ? p["default"].dump() : "");
         std::string range = describe(p);
-        os << "| `" << child << "` | " << range << " | " << def << " | "
-           << p.value("x-unit", "") << " | " << p.value("description", "") << " |\n";
+        os << "| `" << child << "` | " << range << " | " << def << " | " << p.value("x-unit", "")
+           << " | " << p.value("description", "") << " |\n";
       }
     }
   }

@@ -40,6 +40,7 @@ Json string(const std::string& doc, std::optional<std::string> def = std::nullop
             const std::vector<std::string>& one_of = {});
 // A fixed-length array of numbers (a point or a vector in D dimensions).
 Json vector(int length, const Number& component);
+// With min_items = 0 the list is optional and defaults to [].
 Json array(const Json& items, const std::string& doc, int min_items = 0);
 
 struct Property {

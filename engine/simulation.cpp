@@ -34,7 +34,8 @@ double deterministic_sum(std::size_t n, F&& term) {
   return tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, n, 4096), 0.0,
       [&](const tbb::blocked_range<std::size_t>& r, double acc) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) acc += term(i);
+        for (std::size_t i = r.begin(); i != r.end(); ++i)
+          acc += term(i);
         return acc;
       },
       [](double a, double b) { return a + b; });
@@ -44,8 +45,8 @@ std::string format_duration(double s) {
   if (!std::isfinite(s) || s < 0) return "--:--:--";
   const long t = static_cast<long>(s + 0.5);
   std::ostringstream os;
-  os << t / 3600 << ":" << std::setw(2) << std::setfill('0') << (t / 60) % 60 << ":"
-     << std::setw(2) << t % 60;
+  os << t / 3600 << ":" << std::setw(2) << std::setfill('0') << (t / 60) % 60 << ":" << std::setw(2)
+     << t % 60;
   return os.str();
 }
 
@@ -88,10 +89,11 @@ void Simulation<D>::build_graph() {
         [this, raw] { raw->compute(*scene_); }, raw->writes());
   }
   std::vector<std::string> accelerations;
-  for (const auto& s : sc.sets) accelerations.push_back(s->name() + "/acceleration");
+  for (const auto& s : sc.sets)
+    accelerations.push_back(s->name() + "/acceleration");
   graph_.add(
-      "integrator/kick", GraphLevel::Kick,
-      [this] { integrator_.kick(*scene_, first_evaluation_); }, accelerations);
+      "integrator/kick", GraphLevel::Kick, [this] { integrator_.kick(*scene_, first_evaluation_); },
+      accelerations);
   graph_.build();
 }
 
@@ -101,7 +103,8 @@ double Simulation<D>::choose_dt(double next_stop, std::string& binding) {
   double dt = sc.dt_max;
   binding = "/time/dt_max";
   std::vector<DtLimit> limits;
-  for (const auto& m : sc.modules) m->dt_limits(limits);
+  for (const auto& m : sc.modules)
+    m->dt_limits(limits);
   for (const auto& l : limits) {
     const double v = l.scaled ? sc.cfl * l.dt : l.dt;
     if (v < dt) dt = v, binding = l.name;
@@ -126,28 +129,24 @@ Json Simulation<D>::budget() const {
     const auto& x = s->position();
     mass[s->name()] = deterministic_sum(s->size(), [&](std::size_t i) { return m[i]; });
     if (!s->moving()) continue;
-    kinetic += deterministic_sum(s->size(), [&](std::size_t i) {
-      return 0.5 * m[i] * v[i].squaredNorm();
-    });
-    potential += deterministic_sum(s->size(), [&](std::size_t i) {
-      return -m[i] * sc.gravity.dot(x[i]);
-    });
+    kinetic += deterministic_sum(s->size(),
+                                 [&](std::size_t i) { return 0.5 * m[i] * v[i].squaredNorm(); });
+    potential +=
+        deterministic_sum(s->size(), [&](std::size_t i) { return -m[i] * sc.gravity.dot(x[i]); });
   }
   double stored = 0;
-  for (const auto& mod : sc.modules) stored += mod->stored_energy(sc);
-  return {{"time", sc.time},
-          {"mass", mass},
-          {"kinetic", kinetic},
-          {"potential", potential},
-          {"stored", stored},
-          {"total", kinetic + potential + stored}};
+  for (const auto& mod : sc.modules)
+    stored += mod->stored_energy(sc);
+  return {{"time", sc.time},        {"mass", mass},     {"kinetic", kinetic},
+          {"potential", potential}, {"stored", stored}, {"total", kinetic + potential + stored}};
 }
 
 template <int D>
 void Simulation<D>::write_frame(int index) {
   if (!out_) return;
   std::vector<SetSnapshot> frame;
-  for (const auto& s : scene_->sets) frame.push_back(snapshot<D>(*s, scene_->time));
+  for (const auto& s : scene_->sets)
+    frame.push_back(snapshot<D>(*s, scene_->time));
   out_->last_frame_time = scene_->time;
   auto shared = std::make_shared<std::vector<SetSnapshot>>(std::move(frame));
   Output* o = out_.get();
@@ -178,7 +177,8 @@ RunReport Simulation<D>::run() {
   Scene<D>& sc = *scene_;
   RunReport report;
   std::vector<std::string> names;
-  for (const auto& s : sc.sets) names.push_back(s->name());
+  for (const auto& s : sc.sets)
+    names.push_back(s->name());
   if (!opt_.out_dir.empty()) {
     std::error_code ec;
     fs::create_directories(opt_.out_dir, ec);
@@ -190,9 +190,11 @@ RunReport Simulation<D>::run() {
   build_graph();
   if (opt_.log) {
     *opt_.log << "[upm] " << D << "D scene:";
-    for (const auto& s : sc.sets) *opt_.log << " " << s->name() << " (" << s->size() << ")";
+    for (const auto& s : sc.sets)
+      *opt_.log << " " << s->name() << " (" << s->size() << ")";
     *opt_.log << "; h = " << sc.h << " m; integrator: " << LeapfrogKDK<D>::name << "\n[upm] graph:";
-    for (const auto& e : graph_.edges()) *opt_.log << "  " << e << ";";
+    for (const auto& e : graph_.edges())
+      *opt_.log << "  " << e << ";";
     *opt_.log << "\n" << std::flush;
   }
 
@@ -254,9 +256,11 @@ RunReport Simulation<D>::run() {
 
   const Json end = budget();
   Json nodes = Json::object();
-  for (const auto& t : graph_.timings()) nodes[t.name] = t.seconds;
+  for (const auto& t : graph_.timings())
+    nodes[t.name] = t.seconds;
   Json bindings = Json::object();
-  for (const auto& [name, count] : binding_counts) bindings[name] = count;
+  for (const auto& [name, count] : binding_counts)
+    bindings[name] = count;
   std::size_t fluid = 0;
   Json per_set = Json::object();
   for (const auto& s : sc.sets) {
@@ -304,14 +308,16 @@ void check_output_dir(const std::string& dir) {
   fs::path p = fs::absolute(dir, ec);
   if (ec) throw UsageError("--out " + dir + ": invalid path");
   if (fs::exists(p, ec)) {
-    if (!fs::is_directory(p, ec)) throw UsageError("--out " + dir + ": exists and is not a directory");
+    if (!fs::is_directory(p, ec))
+      throw UsageError("--out " + dir + ": exists and is not a directory");
     if (::access(p.c_str(), W_OK | X_OK) != 0)
       throw UsageError("--out " + dir + ": directory is not writable");
     return;
   }
   // The nearest existing ancestor must be a writable directory.
   fs::path q = p.parent_path();
-  while (!q.empty() && !fs::exists(q, ec)) q = q.parent_path();
+  while (!q.empty() && !fs::exists(q, ec))
+    q = q.parent_path();
   if (q.empty() || !fs::is_directory(q, ec))
     throw UsageError("--out " + dir + ": cannot be created (" + q.string() +
                      " is not a directory)");

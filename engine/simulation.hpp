@@ -14,8 +14,8 @@
 namespace upm {
 
 struct RunOptions {
-  std::string out_dir;      // created by the run; "" writes nothing (tests)
-  std::string config_path;  // for the summary
+  std::string out_dir;          // created by the run; "" writes nothing (tests)
+  std::string config_path;      // for the summary
   std::ostream* log = nullptr;  // progress and log lines; nullptr: silent
   bool progress_tty = false;    // redraw one progress line instead of printing log lines
   const std::atomic<int>* stop_signal = nullptr;  // non-zero: finish the step and stop cleanly

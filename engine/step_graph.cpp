@@ -88,13 +88,15 @@ void StepGraph::fire() {
 
 std::vector<StepGraph::NodeTiming> StepGraph::timings() const {
   std::vector<NodeTiming> out;
-  for (const auto& n : nodes_) out.push_back({n->name, n->seconds, n->calls});
+  for (const auto& n : nodes_)
+    out.push_back({n->name, n->seconds, n->calls});
   return out;
 }
 
 std::vector<std::string> StepGraph::node_names() const {
   std::vector<std::string> out;
-  for (const auto& n : nodes_) out.push_back(n->name);
+  for (const auto& n : nodes_)
+    out.push_back(n->name);
   return out;
 }
 

@@ -1,1 +1,27 @@
+include(GoogleTest)
 
+# Tests find their data through these paths, never through the working directory.
+set(UPM_TEST_DEFINES
+  UPM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  UPM_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
+  UPM_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/../shared/reference"
+  UPM_ENGINE_EXE="$<TARGET_FILE:upm-engine>")
+
+function(upm_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE upm_modules upm_engine GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE ${UPM_TEST_DEFINES})
+  gtest_discover_tests(${name} PROPERTIES LABELS "unit" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+upm_test(test_neighbours test_neighbours.cpp)
+upm_test(test_config test_config.cpp)
+upm_test(test_graph test_graph.cpp)
+upm_test(test_pipeline test_pipeline.cpp)
+upm_test(test_cli test_cli.cpp)
+add_dependencies(test_cli upm-engine)
+add_dependencies(test_config upm-engine)
+
+upm_test(test_output test_output.cpp)
+target_link_libraries(test_output PRIVATE VTK::CommonCore VTK::CommonDataModel VTK::IOXML
+                                          VTK::IOXMLParser)
