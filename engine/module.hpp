@@ -50,6 +50,13 @@ class Module {
   virtual void dt_limits(std::vector<DtLimit>& /*out*/) const {}
   // Energy held by the module (elastic, compressional) for the energy budget [J, or J/m in 2D].
   virtual double stored_energy(const Scene<D>& /*scene*/) const { return 0.0; }
+  // An optional pre-pass node (after the neighbour rebuild, before every physics node), e.g. an
+  // equation of state and a wall boundary condition that the physics nodes read.
+  virtual bool has_prepass() const { return false; }
+  virtual void prepass(Scene<D>& /*scene*/) {}
+  virtual std::vector<std::string> prepass_writes() const { return {}; }
+  // Derived parameters (speed of sound, ...) for summary.json and the log.
+  virtual schema::Json info() const { return schema::Json::object(); }
 };
 
 // How a module is described and made. `parameters(dim)` returns the object schema of

@@ -97,6 +97,10 @@ class ParticleSet {
       throw std::logic_error("set '" + name_ + "' has no field '" + name + "' of that type");
     return static_cast<Field<T>&>(*it->second).data;
   }
+  template <class T>
+  const std::vector<T>& get(const std::string& name) const {
+    return const_cast<ParticleSet*>(this)->template get<T>(name);
+  }
   bool has(const std::string& name) const { return fields_.count(name) != 0; }
 
   void resize(std::size_t n) {

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "engine/errors.hpp"
+#include "engine/geometry.hpp"
 
 namespace upm {
 
@@ -28,7 +29,7 @@ Json point(int dim, const std::string& doc, const std::string& unit = "m") {
   return schema::vector(dim, {.doc = doc, .unit = unit});
 }
 
-Json set_schema(int dim, const std::string& doc) {
+Json set_schema(int dim, const SetName& set) {
   using schema::Property;
   Json velocity = schema::vector(dim, {.doc = "initial velocity", .unit = "m/s", .def = 0.0});
   Json block = schema::object(
@@ -39,12 +40,33 @@ Json set_schema(int dim, const std::string& doc) {
        {"velocity", velocity}});
   Json single = schema::object(
       "one particle", {{"position", point(dim, "position"), true}, {"velocity", velocity}});
-  return schema::object(
-      doc,
-      {{"notes", schema::string("free text")},
-       {"density", schema::number({.doc = "material density", .unit = "kg/m^3", .gt = 0.0}), true},
-       {"blocks", schema::array(block, "boxes filled with particles")},
-       {"points", schema::array(single, "single particles")}});
+  std::vector<Property> props = {
+      {"notes", schema::string("free text")},
+      {"density", schema::number({.doc = "material density", .unit = "kg/m^3", .gt = 0.0}), true},
+      {"blocks", schema::array(block, "boxes filled with particles")},
+      {"points", schema::array(single, "single particles")}};
+  if (set.kind == SetKind::Wall) {
+    props.push_back({"layers", schema::integer({.doc = "wall thickness in particle layers (must "
+                                                       "cover the kernel support)",
+                                                .def = 3,
+                                                .min = 1,
+                                                .max = 20})});
+    Json tank = schema::object(
+        "a box whose walls hug its outside, `layers` deep; the lattice is anchored at min so a "
+        "fluid block starting at min fits it",
+        {{"min", point(dim, "inner lower corner"), true},
+         {"max", point(dim, "inner upper corner"), true},
+         {"open_top", schema::boolean("no lid (the last axis is vertical)", true)}});
+    Json polyline = schema::object(
+        "2D only: a wall along a polyline, `layers` deep on its solid side; particles of other "
+        "sets closer than half a spacing to it or on its solid side are removed",
+        {{"points", schema::array(point(dim, "vertex"), "vertices, in order", 2), true},
+         {"solid_side", schema::string("side of the solid, seen along the polyline", "right",
+                                       {"right", "left"})}});
+    props.push_back({"tanks", schema::array(tank, "open or closed boxes of wall particles")});
+    props.push_back({"polylines", schema::array(polyline, "2D wall polylines")});
+  }
+  return schema::object(set.doc, props);
 }
 
 Json modules_schema(int dim, const Registry& registry) {
@@ -98,55 +120,168 @@ long lattice_count(double length, double dx) {
                                                    : static_cast<long>(std::floor(n));
 }
 
+// Lattice sites of one block.
 template <int D>
-void fill_set(ParticleSet<D>& set, const Json& cfg, const std::string& ptr, const Scene<D>& sc) {
+void block_sites(const Json& cfg, const std::string& bp, double dx, std::vector<Vec<D>>& x,
+                 std::vector<Vec<D>>& v) {
+  const Vec<D> lo = vec_at<D>(cfg, bp + "/min"), hi = vec_at<D>(cfg, bp + "/max");
+  const Vec<D> vel = cfg.at(Json::json_pointer(bp)).contains("velocity")
+                         ? vec_at<D>(cfg, bp + "/velocity")
+                         : Vec<D>::Zero();
+  std::array<long, D> n;
+  long total = 1;
+  for (int d = 0; d < D; ++d) {
+    if (!(hi[d] > lo[d]))
+      throw ConfigError(bp + "/max/" + std::to_string(d),
+                        "must be greater than min (" + num(lo[d]) + ")");
+    n[d] = lattice_count(hi[d] - lo[d], dx);
+    if (n[d] < 1)
+      throw ConfigError(bp + "/max/" + std::to_string(d),
+                        "thinner than one spacing (" + num(dx) + " m)");
+    total *= n[d];
+  }
+  if (total > 200'000'000)
+    throw ConfigError(bp, "holds " + std::to_string(total) + " particles; raise /spacing");
+  for (long k = 0; k < total; ++k) {
+    long rem = k;
+    Vec<D> p;
+    for (int d = 0; d < D; ++d) {
+      p[d] = lo[d] + (static_cast<double>(rem % n[d]) + 0.5) * dx;
+      rem /= n[d];
+    }
+    x.push_back(p);
+    v.push_back(vel);
+  }
+}
+
+// Wall sites of a tank: the lattice anchored at min, `layers` deep outside the inner box.
+template <int D>
+void tank_sites(const Json& cfg, const std::string& tp, double dx, int layers,
+                std::vector<Vec<D>>& x) {
+  const Vec<D> lo = vec_at<D>(cfg, tp + "/min"), hi = vec_at<D>(cfg, tp + "/max");
+  const bool open_top = cfg.at(Json::json_pointer(tp + "/open_top")).get<bool>();
+  std::array<long, D> n, count;
+  long total = 1;
+  for (int d = 0; d < D; ++d) {
+    if (!(hi[d] > lo[d]))
+      throw ConfigError(tp + "/max/" + std::to_string(d),
+                        "must be greater than min (" + num(lo[d]) + ")");
+    n[d] = lattice_count(hi[d] - lo[d], dx);
+    count[d] = n[d] + 2 * layers;
+    total *= count[d];
+  }
+  for (long k = 0; k < total; ++k) {
+    long rem = k;
+    bool inside = true, above = false;
+    Vec<D> p;
+    for (int d = 0; d < D; ++d) {
+      const long i = rem % count[d] - layers;
+      rem /= count[d];
+      p[d] = lo[d] + (static_cast<double>(i) + 0.5) * dx;
+      inside = inside && i >= 0 && i < n[d];
+      if (d == D - 1) above = i >= n[d];
+    }
+    if (!inside && !(open_top && above)) x.push_back(p);
+  }
+}
+
+// Wall sites of a polyline: lattice anchored at its first vertex, kept where 0 < depth <= layers
+// spacings on the solid side (not past either end).
+void polyline_sites(const Polyline& line, double dx, int layers, std::vector<Vec<2>>& x) {
+  Vec<2> lo = line.points()[0], hi = lo;
+  for (const auto& p : line.points())
+    lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  const double pad = (layers + 1) * dx;
+  const Vec<2> o = line.points()[0];
+  const long i0 = static_cast<long>(std::floor((lo.x() - pad - o.x()) / dx));
+  const long i1 = static_cast<long>(std::ceil((hi.x() + pad - o.x()) / dx));
+  const long j0 = static_cast<long>(std::floor((lo.y() - pad - o.y()) / dx));
+  const long j1 = static_cast<long>(std::ceil((hi.y() + pad - o.y()) / dx));
+  for (long j = j0; j <= j1; ++j)
+    for (long i = i0; i <= i1; ++i) {
+      const Vec<2> p(o.x() + (i + 0.5) * dx, o.y() + (j - 0.5) * dx);
+      const auto c = line.closest(p);
+      if (!c.beyond_end && c.depth > 1e-9 * dx && c.depth <= layers * dx * (1 + 1e-9))
+        x.push_back(p);
+    }
+}
+
+template <int D>
+void check_inside(const Scene<D>& sc, const Vec<D>& p, const std::string& where) {
+  for (int d = 0; d < D; ++d)
+    if (p[d] < sc.domain_lo[d] - 1e-12 || p[d] > sc.domain_hi[d] + 1e-12)
+      throw ConfigError(where, "particles at " + format<D>(p) + " lie outside the domain " +
+                                   format<D>(sc.domain_lo) + " - " + format<D>(sc.domain_hi));
+}
+
+template <int D>
+void fill_set(ParticleSet<D>& set, const Json& cfg, const std::string& ptr, Scene<D>& sc,
+              const std::vector<Polyline>& polylines, const ParticleSet<D>* walls) {
   std::vector<Vec<D>> x, v;
   const Json& s = cfg.at(Json::json_pointer(ptr));
   const double dx = sc.spacing;
-  auto check_inside = [&](const Vec<D>& p, const std::string& where) {
-    for (int d = 0; d < D; ++d)
-      if (p[d] < sc.domain_lo[d] - 1e-12 || p[d] > sc.domain_hi[d] + 1e-12)
-        throw ConfigError(
-            where + "/" + std::to_string(d),
-            "lies outside the domain " + format<D>(sc.domain_lo) + " - " + format<D>(sc.domain_hi));
-  };
   for (std::size_t b = 0; b < s["blocks"].size(); ++b) {
     const std::string bp = ptr + "/blocks/" + std::to_string(b);
-    const Vec<D> lo = vec_at<D>(cfg, bp + "/min"), hi = vec_at<D>(cfg, bp + "/max");
-    const Vec<D> vel = vec_at<D>(cfg, bp + "/velocity");
-    std::array<long, D> n;
-    long total = 1;
-    for (int d = 0; d < D; ++d) {
-      if (!(hi[d] > lo[d]))
-        throw ConfigError(bp + "/max/" + std::to_string(d),
-                          "must be greater than min (" + num(lo[d]) + ")");
-      n[d] = lattice_count(hi[d] - lo[d], dx);
-      if (n[d] < 1)
-        throw ConfigError(bp + "/max/" + std::to_string(d),
-                          "block is thinner than one spacing (" + num(dx) + " m)");
-      total *= n[d];
-    }
-    check_inside(lo, bp + "/min");
-    check_inside(hi, bp + "/max");
-    if (total > 200'000'000)
-      throw ConfigError(bp, "block holds " + std::to_string(total) + " particles; raise /spacing");
-    std::array<long, D> i{};
-    for (long k = 0; k < total; ++k) {
-      long rem = k;
-      for (int d = 0; d < D; ++d)
-        i[d] = rem % n[d], rem /= n[d];
-      Vec<D> p;
-      for (int d = 0; d < D; ++d)
-        p[d] = lo[d] + (static_cast<double>(i[d]) + 0.5) * dx;
-      x.push_back(p);
-      v.push_back(vel);
+    const std::size_t first = x.size();
+    block_sites<D>(cfg, bp, dx, x, v);
+    for (std::size_t k = first; k < x.size(); ++k) {
+      for (int d = 0; d < D; ++d)  // name the corner that sticks out
+        if (x[k][d] < sc.domain_lo[d] || x[k][d] > sc.domain_hi[d])
+          check_inside<D>(sc, vec_at<D>(cfg, bp + (x[k][d] < sc.domain_lo[d] ? "/min" : "/max")),
+                          bp + (x[k][d] < sc.domain_lo[d] ? "/min/" : "/max/") + std::to_string(d));
     }
   }
   for (std::size_t k = 0; k < s["points"].size(); ++k) {
     const std::string pp = ptr + "/points/" + std::to_string(k);
     x.push_back(vec_at<D>(cfg, pp + "/position"));
     v.push_back(vec_at<D>(cfg, pp + "/velocity"));
-    check_inside(x.back(), pp + "/position");
+    for (int d = 0; d < D; ++d)
+      if (x.back()[d] < sc.domain_lo[d] || x.back()[d] > sc.domain_hi[d])
+        check_inside<D>(sc, x.back(), pp + "/position/" + std::to_string(d));
+  }
+  if (set.kind() == SetKind::Wall) {
+    const int layers = s["layers"].get<int>();
+    for (std::size_t k = 0; k < s["tanks"].size(); ++k) {
+      const std::string tp = ptr + "/tanks/" + std::to_string(k);
+      const std::size_t first = x.size();
+      tank_sites<D>(cfg, tp, dx, layers, x);
+      for (std::size_t q = first; q < x.size(); ++q)
+        check_inside<D>(sc, x[q], tp);
+    }
+    for (std::size_t k = 0; k < s["polylines"].size(); ++k) {
+      const std::string lp = ptr + "/polylines/" + std::to_string(k);
+      if constexpr (D == 2) {
+        std::vector<Vec<2>> sites;
+        polyline_sites(polylines[k], dx, layers, sites);
+        for (const auto& p : sites)
+          check_inside<D>(sc, p, lp);
+        x.insert(x.end(), sites.begin(), sites.end());
+      } else {
+        throw ConfigError(lp, "polylines are 2D only; use tanks or blocks in 3D");
+      }
+    }
+    v.resize(x.size(), Vec<D>::Zero());
+  } else if (walls || !polylines.empty()) {
+    // Particles of other sets do not overlap the walls: drop those on a polyline's solid side or
+    // closer than half a spacing to it, and those within half a spacing of a wall particle.
+    NeighbourGrid<D> grid(sc.domain_lo, sc.domain_hi, dx);
+    typename NeighbourGrid<D>::Binned b;
+    if (walls) grid.bin(walls->position(), walls->id(), b);
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < x.size(); ++k) {
+      bool clash = false;
+      if constexpr (D == 2)
+        for (const auto& line : polylines) {
+          const auto c = line.closest(x[k]);
+          clash = clash || (!c.beyond_end && c.depth > -0.5 * dx * (1 - 1e-9));
+        }
+      if (walls && !clash)
+        grid.for_each_neighbour(x[k], b, walls->position(), 0.5 * dx * (1 - 1e-9),
+                                [&](Index, const Vec<D>&, double) { clash = true; });
+      if (!clash) x[kept] = x[k], v[kept] = v[k], ++kept;
+    }
+    x.resize(kept);
+    v.resize(kept);
   }
   if (x.empty()) throw ConfigError(ptr, "set has no particles: give /blocks or /points");
 
@@ -171,7 +306,7 @@ Json scene_schema(int dim, const Registry& registry) {
 
   std::vector<Property> sets;
   for (const auto& s : set_names())
-    sets.push_back({s.name, set_schema(dim, s.doc)});
+    sets.push_back({s.name, set_schema(dim, s)});
 
   return schema::object(
       "a UPM scene",
@@ -267,10 +402,32 @@ std::unique_ptr<Scene<D>> build_scene(const Json& cfg, const Registry& registry)
       throw ConfigError("/domain/max/" + std::to_string(d),
                         "must be greater than /domain/min/" + std::to_string(d));
 
+  // Walls first: the other sets are clipped against them.
+  std::vector<Polyline> polylines;
+  std::unique_ptr<ParticleSet<D>> walls;
+  if (cfg["sets"].contains("walls")) {
+    if constexpr (D == 2)
+      for (const auto& pl : cfg["sets"]["walls"]["polylines"]) {
+        std::vector<Vec<2>> pts;
+        for (const auto& p : pl["points"])
+          pts.emplace_back(p[0].get<double>(), p[1].get<double>());
+        polylines.emplace_back(pts, pl["solid_side"] == "right");
+      }
+    walls = std::make_unique<ParticleSet<D>>("walls", SetKind::Wall);
+    fill_set<D>(*walls, cfg, "/sets/walls", *sc, polylines, nullptr);
+  }
   for (const auto& s : set_names()) {
     if (!cfg["sets"].contains(s.name)) continue;
+    if (s.kind == SetKind::Wall) {
+      sc->sets.push_back(std::move(walls));
+      continue;
+    }
     sc->sets.push_back(std::make_unique<ParticleSet<D>>(s.name, s.kind));
-    fill_set<D>(*sc->sets.back(), cfg, std::string("/sets/") + s.name, *sc);
+    const ParticleSet<D>* w = nullptr;
+    for (const auto& t : sc->sets)
+      w = t->kind() == SetKind::Wall ? t.get() : w;
+    fill_set<D>(*sc->sets.back(), cfg, std::string("/sets/") + s.name, *sc, polylines,
+                walls ? walls.get() : w);
   }
   if (sc->sets.empty()) throw ConfigError("/sets", "the scene defines no particle set");
 

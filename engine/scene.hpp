@@ -53,6 +53,9 @@ class Scene {
       if (s->name() == name) return s.get();
     return nullptr;
   }
+  const ParticleSet<D>* find(const std::string& name) const {
+    return const_cast<Scene*>(this)->find(name);
+  }
   std::size_t index_of(const ParticleSet<D>& set) const {
     for (std::size_t k = 0; k < sets.size(); ++k)
       if (sets[k].get() == &set) return k;

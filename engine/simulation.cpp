@@ -14,6 +14,7 @@
 
 #include "engine/errors.hpp"
 #include "engine/output.hpp"
+#include "engine/reduce.hpp"
 #include "engine/version.hpp"
 
 namespace upm {
@@ -26,19 +27,6 @@ namespace {
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-// Sum over [0, n) whose result does not depend on the thread count.
-template <class F>
-double deterministic_sum(std::size_t n, F&& term) {
-  return tbb::parallel_deterministic_reduce(
-      tbb::blocked_range<std::size_t>(0, n, 4096), 0.0,
-      [&](const tbb::blocked_range<std::size_t>& r, double acc) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i)
-          acc += term(i);
-        return acc;
-      },
-      [](double a, double b) { return a + b; });
 }
 
 std::string format_duration(double s) {
@@ -84,6 +72,10 @@ void Simulation<D>::build_graph() {
   graph_.add("neighbours", GraphLevel::Neighbours, [this] { scene_->rebuild_neighbours(); });
   for (auto& m : sc.modules) {
     Module<D>* raw = m.get();
+    if (raw->has_prepass())
+      graph_.add(
+          raw->key() + ":prepass", GraphLevel::PrePass, [this, raw] { raw->prepass(*scene_); },
+          raw->prepass_writes());
     graph_.add(
         raw->key(), raw->stage() == NodeStage::PrePass ? GraphLevel::PrePass : GraphLevel::Physics,
         [this, raw] { raw->compute(*scene_); }, raw->writes());
@@ -207,6 +199,7 @@ RunReport Simulation<D>::run() {
     first_evaluation_ = false;
     return budget();
   }();
+  if (after_step) after_step(sc);
   write_frame(0);
   int frame = 1;
   long long k_out = 1;
@@ -226,6 +219,7 @@ RunReport Simulation<D>::run() {
       ++sc.step;
       sc.time = snapped ? next_stop : sc.time + sc.dt;
       ++binding_counts[binding_];
+      if (after_step) after_step(sc);
       dt_lo = std::min(dt_lo, sc.dt);
       dt_hi = std::max(dt_hi, sc.dt);
       if (sc.time >= next_output) {
@@ -293,6 +287,10 @@ RunReport Simulation<D>::run() {
         {"end", end},
         {"dissipated", start["total"].get<double>() - end["total"].get<double>()}}},
   };
+  Json modules = Json::object();
+  for (const auto& m : sc.modules)
+    modules[m->key()] = m->info();
+  summary["modules"] = modules;
   if (!error.empty()) summary["error"] = error;
   if (!opt_.out_dir.empty())
     write_text_atomic((fs::path(opt_.out_dir) / "summary.json").string(), summary.dump(2) + "\n");

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <iosfwd>
 #include <memory>
 #include <string>
@@ -37,6 +38,9 @@ class Simulation {
 
   Scene<D>& scene() { return *scene_; }
   const StepGraph& graph() const { return graph_; }
+  // Called after the evaluation at t = 0 and after every step, with the scene at a synchronous
+  // time level (for probes and tests; must not modify the scene).
+  std::function<void(const Scene<D>&)> after_step;
 
  private:
   void build_graph();

@@ -1,9 +1,15 @@
 #include "modules/registry.hpp"
 
+#include "modules/sph/wcsph.hpp"
+
 namespace upm::modules {
 
+// Every module, once. The key is also the config path: /modules/sph/wcsph enables sph::WcSph.
 const Registry& registry() {
-  static const Registry r = {};
+  static const Registry r = {
+      make_module_info<sph::WcSph>("sph/wcsph",
+                                   "weakly-compressible SPH water with Adami walls (Eq. 1-4)"),
+  };
   return r;
 }
 

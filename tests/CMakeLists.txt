@@ -25,3 +25,5 @@ add_dependencies(test_config upm-engine)
 upm_test(test_output test_output.cpp)
 target_link_libraries(test_output PRIVATE VTK::CommonCore VTK::CommonDataModel VTK::IOXML
                                           VTK::IOXMLParser)
+
+upm_test(test_sph test_sph.cpp)

@@ -1,0 +1,399 @@
+#include "modules/sph/wcsph.hpp"
+
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/parallel_reduce.h>
+
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "engine/errors.hpp"
+#include "engine/reduce.hpp"
+#include "engine/scene.hpp"
+#include "modules/sph/kernels.hpp"
+
+namespace upm::sph {
+
+using schema::Json;
+
+namespace {
+
+constexpr const char* kPtr = "/modules/sph/wcsph";
+
+struct Maxima {
+  double c = 0, mu = 0, a = 0;
+  void join(const Maxima& o) {
+    c = std::max(c, o.c);
+    mu = std::max(mu, o.mu);
+    a = std::max(a, o.a);
+  }
+};
+
+// (rho/rho0)^gamma, with the common gamma = 7 by multiplication.
+inline double tait_power(double r, double gamma) {
+  if (gamma == 7.0) {
+    const double r2 = r * r, r4 = r2 * r2;
+    return r4 * r2 * r;
+  }
+  return std::pow(r, gamma);
+}
+
+}  // namespace
+
+template <int D>
+Json WcSph<D>::parameters(int) {
+  return schema::object(
+      "weakly-compressible SPH water",
+      {{"kernel", schema::string("smoothing kernel (support 2h)", "cubic_spline",
+                                 {"cubic_spline", "wendland_c2"})},
+       {"c0", schema::number({.doc = "speed of sound; default 10 max(v_expected, sqrt(g H))",
+                              .unit = "m/s",
+                              .gt = 0.0})},
+       {"expected_max_velocity",
+        schema::number({.doc = "largest flow speed expected, for c0; default max(sqrt(2 g H), "
+                               "initial speeds)",
+                        .unit = "m/s",
+                        .gt = 0.0})},
+       {"gamma", schema::number({.doc = "Tait exponent (Eq. 3)", .def = 7.0, .min = 1.0})},
+       {"viscosity", schema::number({.doc = "kinematic viscosity for the Morris laminar term",
+                                     .unit = "m^2/s",
+                                     .def = 1e-6,
+                                     .min = 0.0})},
+       {"artificial_viscosity",
+        schema::number({.doc = "Monaghan artificial viscosity alpha (0: off)",
+                        .def = 0.01,
+                        .min = 0.0,
+                        .max = 1.0})},
+       {"density_diffusion",
+        schema::string("density diffusion term", "fourtakas", {"fourtakas", "molteni", "none"})},
+       {"delta",
+        schema::number(
+            {.doc = "density diffusion coefficient delta", .def = 0.1, .min = 0.0, .max = 1.0})},
+       {"density_limit",
+        schema::number({.doc = "largest |rho/rho0 - 1| before the run is stopped as unstable",
+                        .def = 0.3,
+                        .max = 1.0,
+                        .gt = 0.0})}});
+}
+
+template <int D>
+WcSph<D>::WcSph(const Json& p, const Json& scene) {
+  kernel_ = p["kernel"] == "wendland_c2" ? KernelKind::WendlandC2 : KernelKind::CubicSpline;
+  diffusion_ = p["density_diffusion"] == "none"      ? Diffusion::None
+               : p["density_diffusion"] == "molteni" ? Diffusion::Molteni
+                                                     : Diffusion::Fourtakas;
+  gamma_ = p["gamma"].get<double>();
+  nu_ = p["viscosity"].get<double>();
+  alpha_ = p["artificial_viscosity"].get<double>();
+  delta_ = p["delta"].get<double>();
+  density_limit_ = p["density_limit"].get<double>();
+  if (p.contains("c0")) c0_given_ = p["c0"].get<double>();
+  if (p.contains("expected_max_velocity"))
+    v_expected_given_ = p["expected_max_velocity"].get<double>();
+  dx_ = scene["spacing"].get<double>();
+  h_ = dx_ * scene["h_over_dx"].get<double>();
+  for (int d = 0; d < D; ++d)
+    g_[d] = scene["gravity"][d].get<double>();
+  for (int d = 0; d + 1 < D; ++d)
+    if (g_[d] != 0.0)
+      throw ConfigError("/gravity/" + std::to_string(d),
+                        "sph/wcsph initialises the hydrostatic pressure along the last axis: "
+                        "gravity must point along it");
+  if (!scene["sets"].contains("fluid"))
+    throw ConfigError(kPtr, "sph/wcsph needs a 'fluid' set (/sets/fluid)");
+  rho0_ = scene["sets"]["fluid"]["density"].get<double>();
+  if (scene["sets"].contains("walls")) {
+    const int layers = scene["sets"]["walls"]["layers"].get<int>();
+    if (layers * dx_ < 2.0 * h_ * (1 - 1e-9))
+      throw ConfigError("/sets/walls/layers",
+                        std::to_string(layers) + " layers of " + std::to_string(dx_) +
+                            " m do not cover the kernel support 2h = " + std::to_string(2 * h_) +
+                            " m: fluid would leak through the walls; use at least " +
+                            std::to_string(static_cast<int>(std::ceil(2 * h_ / dx_ - 1e-9))));
+  }
+}
+
+template <int D>
+void WcSph<D>::setup(Scene<D>& sc) {
+  fluid_ = sc.find("fluid");
+  walls_ = sc.find("walls");
+  acc_ = &fluid_->template add<V>("sph_acceleration", false);
+  fluid_->acceleration_sources.push_back(acc_);
+  fluid_->add_integrated("density", "drho");
+  drho_ = &fluid_->template get<double>("drho");
+  pressure_ = &fluid_->template add<double>("pressure", true);
+  if (walls_) wall_pressure_ = &walls_->template add<double>("pressure", true);
+
+  // Hydrostatic initial state, column by column along the last axis.
+  auto& x = fluid_->position();
+  const std::size_t n = fluid_->size();
+  const double gmag = -g_[D - 1];
+  std::map<std::array<long, D - 1>, double> surface;
+  auto column = [&](const V& p) {
+    std::array<long, D - 1> c;
+    for (int d = 0; d + 1 < D; ++d)
+      c[d] = std::lround(std::floor(p[d] / dx_));
+    return c;
+  };
+  double zmin = INFINITY, zmax = -INFINITY, vmax = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double top = x[i][D - 1] + 0.5 * dx_;
+    auto [it, fresh] = surface.emplace(column(x[i]), top);
+    if (!fresh) it->second = std::max(it->second, top);
+    zmin = std::min(zmin, x[i][D - 1] - 0.5 * dx_);
+    zmax = std::max(zmax, top);
+    vmax = std::max(vmax, fluid_->velocity()[i].norm());
+  }
+  H_ = zmax - zmin;
+  const double g_abs = g_.norm();
+  v_expected_ =
+      v_expected_given_ > 0 ? v_expected_given_ : std::max(std::sqrt(2.0 * g_abs * H_), vmax);
+  c0_ = c0_given_ > 0 ? c0_given_ : 10.0 * std::max(v_expected_, std::sqrt(g_abs * H_));
+  if (!(c0_ > 0))
+    throw ConfigError(std::string(kPtr) + "/c0",
+                      "cannot derive a speed of sound without gravity: give c0");
+  B_ = rho0_ * c0_ * c0_ / gamma_;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double p = gmag > 0 ? rho0_ * gmag * (surface[column(x[i])] - x[i][D - 1]) : 0.0;
+    const double rho = rho0_ * std::pow(1.0 + p / B_, 1.0 / gamma_);
+    fluid_->density()[i] = rho;
+    fluid_->mass()[i] = rho * std::pow(dx_, D);
+    (*pressure_)[i] = p;
+  }
+}
+
+template <int D>
+std::vector<std::string> WcSph<D>::prepass_writes() const {
+  std::vector<std::string> w = {"fluid/pressure"};
+  if (walls_) w.insert(w.end(), {"walls/pressure", "walls/density"});
+  return w;
+}
+
+template <int D>
+std::vector<std::string> WcSph<D>::writes() const {
+  return {"fluid/sph_acceleration", "fluid/drho"};
+}
+
+template <int D>
+void WcSph<D>::prepass(Scene<D>& sc) {
+  const std::size_t n = fluid_->size();
+  p_rho2_.resize(n);
+  sound_.resize(n);
+  const auto& rho = fluid_->density();
+  auto& p = *pressure_;
+  std::atomic<bool> bad{false};
+  const double cexp = 0.5 * (gamma_ - 1.0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const double ratio = rho[i] / rho0_;
+      if (!(std::abs(ratio - 1.0) <= density_limit_)) bad.store(true, std::memory_order_relaxed);
+      p[i] = B_ * (tait_power(ratio, gamma_) - 1.0);  // Eq. 3
+      p_rho2_[i] = p[i] / (rho[i] * rho[i]);
+      sound_[i] = gamma_ == 7.0 ? c0_ * ratio * ratio * ratio : c0_ * std::pow(ratio, cexp);
+    }
+  });
+  if (bad) {
+    std::size_t worst = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      if (!(std::abs(rho[i] / rho0_ - 1) <= std::abs(rho[worst] / rho0_ - 1))) worst = i;
+    std::ostringstream os;
+    os << "density " << rho[worst] << " kg/m^3 is " << rho[worst] / rho0_
+       << " rho0, outside the sane range 1 +- " << density_limit_
+       << ": the run went unstable or c0 = " << c0_
+       << " m/s is too low for the flow; reduce /time/cfl or raise " << kPtr << "/c0";
+    RunError e("sph/wcsph", fluid_->id()[worst], os.str());
+    e.set = "fluid";
+    throw e;
+  }
+  if (!walls_) return;
+  if (kernel_ == KernelKind::WendlandC2)
+    wall_pressure(sc, WendlandC2<D>(h_));
+  else
+    wall_pressure(sc, CubicSpline<D>(h_));
+}
+
+template <int D>
+template <class Kernel>
+void WcSph<D>::wall_pressure(Scene<D>& sc, const Kernel& kernel) {
+  const std::size_t nw = walls_->size();
+  wall_p_rho2_.resize(nw);
+  wall_mass_.resize(nw);
+  const auto& xw = walls_->position();
+  const auto& xf = fluid_->position();
+  const auto& rho = fluid_->density();
+  const auto& p = *pressure_;
+  auto& pw = *wall_pressure_;
+  auto& rhow = walls_->density();
+  const auto& cells = sc.cells(*fluid_);
+  const double support = kernel.support();
+  const double vol = std::pow(dx_, D);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nw, 512), [&](const auto& r) {
+    for (std::size_t w = r.begin(); w != r.end(); ++w) {
+      double sum_w = 0, sum_pw = 0;
+      V sum_rx = V::Zero();
+      sc.grid.for_each_neighbour(xw[w], cells, xf, support, [&](Index f, const V& dx, double r2) {
+        const double W = kernel.W(std::sqrt(r2));
+        sum_w += W;
+        sum_pw += p[f] * W;
+        sum_rx += rho[f] * W * dx;  // dx = x_w - x_f
+      });
+      // Adami et al. (2012), Eq. 27, static wall (a_w = 0); no suction at the wall.
+      const double pressure = sum_w > 0 ? std::max(0.0, (sum_pw + g_.dot(sum_rx)) / sum_w) : 0.0;
+      pw[w] = pressure;
+      rhow[w] = rho0_ * std::pow(1.0 + pressure / B_, 1.0 / gamma_);
+      wall_p_rho2_[w] = pressure / (rhow[w] * rhow[w]);
+      wall_mass_[w] = rhow[w] * vol;
+    }
+  });
+}
+
+template <int D>
+void WcSph<D>::compute(Scene<D>& sc) {
+  if (kernel_ == KernelKind::WendlandC2)
+    interact(sc, WendlandC2<D>(h_));
+  else
+    interact(sc, CubicSpline<D>(h_));
+}
+
+template <int D>
+template <class Kernel>
+void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
+  const std::size_t n = fluid_->size();
+  const auto& x = fluid_->position();
+  const auto& v = fluid_->velocity();
+  const auto& rho = fluid_->density();
+  const auto& m = fluid_->mass();
+  const auto& cells = sc.cells(*fluid_);
+  auto& acc = *acc_;
+  auto& drho = *drho_;
+  const double support = kernel.support();
+  const double eta2 = 0.01 * h_ * h_;
+  const double visc4 = 4.0 * nu_;
+  const double diff = 2.0 * delta_ * h_ * c0_;
+  const bool fourtakas = diffusion_ == Diffusion::Fourtakas;
+  const bool diffuse = diffusion_ != Diffusion::None && delta_ > 0;
+  const double hydro = 1.0 / (c0_ * c0_);  // rho^H_ab = hydro * rho0 * (g . x_ab)
+  const double h = h_;
+  const double alpha = alpha_;
+  const V g = g_;
+
+  const Maxima mx = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 256), Maxima{},
+      [&](const tbb::blocked_range<std::size_t>& r, Maxima local) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const V xi = x[i], vi = v[i];
+          const double rhoi = rho[i], pi = p_rho2_[i], ci = sound_[i];
+          V a = V::Zero();
+          double dr = 0, mu_max = 0;
+          sc.grid.for_each_neighbour(xi, cells, x, support, [&](Index j, const V& dx, double r2) {
+            if (j == i) return;
+            const double F = kernel.F(std::sqrt(r2));  // grad_a W = F dx
+            const V dv = vi - v[j];
+            const double vr = dv.dot(dx);
+            const double mj = m[j], rhoj = rho[j];
+            dr += mj * vr * F;  // Eq. 2, continuity
+            double pij = pi + p_rho2_[j];
+            if (vr < 0) {  // Monaghan artificial viscosity, approaching pairs
+              const double mu = h * vr / (r2 + eta2);
+              mu_max = std::max(mu_max, -mu);
+              pij -= alpha * 0.5 * (ci + sound_[j]) * mu / (0.5 * (rhoi + rhoj));
+            }
+            a -= (mj * pij * F) * dx;                                         // Eq. 2, pressure
+            a += (mj * visc4 * F * r2 / ((rhoi + rhoj) * (r2 + eta2))) * dv;  // Morris laminar
+            if (diffuse) {
+              double psi = rhoi - rhoj;
+              if (fourtakas) psi -= hydro * rho0_ * g.dot(dx);
+              dr += diff * (mj / rhoj) * psi * F * r2 / (r2 + eta2);
+            }
+          });
+          if (walls_) {
+            const auto& xw = walls_->position();
+            const auto& wcells = sc.cells(*walls_);
+            const auto& wrho = walls_->density();
+            sc.grid.for_each_neighbour(
+                xi, wcells, xw, support, [&](Index w, const V& dx, double r2) {
+                  const double F = kernel.F(std::sqrt(r2));
+                  const double vr = vi.dot(dx);  // wall velocity 0
+                  const double mw = wall_mass_[w], rhow = wrho[w];
+                  dr += mw * vr * F;
+                  double pij = pi + wall_p_rho2_[w];
+                  if (vr < 0) {
+                    const double mu = h * vr / (r2 + eta2);
+                    mu_max = std::max(mu_max, -mu);
+                    pij -= alpha * 0.5 * (ci + c0_) * mu / (0.5 * (rhoi + rhow));
+                  }
+                  a -= (mw * pij * F) * dx;
+                  a += (mw * visc4 * F * r2 / ((rhoi + rhow) * (r2 + eta2))) * vi;
+                });
+          }
+          acc[i] = a;
+          drho[i] = dr;
+          local.c = std::max(local.c, ci);
+          local.mu = std::max(local.mu, mu_max);
+          local.a = std::max(local.a, (a + g).norm());
+          if (!std::isfinite(dr) || !a.allFinite()) local.a = INFINITY;
+        }
+        return local;
+      },
+      [](Maxima a, const Maxima& b) {
+        a.join(b);
+        return a;
+      });
+  c_max_ = mx.c;
+  mu_max_ = mx.mu;
+  a_max_ = mx.a;
+  if (!std::isfinite(a_max_)) {
+    std::size_t bad = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      if (!acc[i].allFinite() || !std::isfinite(drho[i])) {
+        bad = i;
+        break;
+      }
+    RunError e("sph/wcsph", fluid_->id()[bad],
+               "non-finite acceleration or density rate: the run went unstable; reduce "
+               "/time/cfl");
+    e.set = "fluid";
+    throw e;
+  }
+}
+
+template <int D>
+void WcSph<D>::dt_limits(std::vector<DtLimit>& out) const {
+  out.push_back({"sph/wcsph acoustic", h_ / (c_max_ + mu_max_)});
+  if (a_max_ > 0) out.push_back({"sph/wcsph force", std::sqrt(h_ / a_max_)});
+  if (nu_ > 0) out.push_back({"sph/wcsph viscous", 0.125 * h_ * h_ / nu_, false});
+}
+
+template <int D>
+double WcSph<D>::stored_energy(const Scene<D>&) const {
+  // Compressional energy of the Tait fluid, e(rho) = int_rho0^rho P/s^2 ds, per particle mass.
+  const auto& rho = fluid_->density();
+  const auto& m = fluid_->mass();
+  const double g1 = gamma_ - 1.0;
+  const double e0 = B_ * (1.0 / (rho0_ * g1) + 1.0 / rho0_);
+  return deterministic_sum(fluid_->size(), [&](std::size_t i) {
+    const double r = rho[i];
+    const double e = B_ * (std::pow(r / rho0_, gamma_) / (r * g1) + 1.0 / r) - e0;
+    return m[i] * e;
+  });
+}
+
+template <int D>
+Json WcSph<D>::info() const {
+  return {{"c0_m_per_s", c0_},
+          {"B_Pa", B_},
+          {"rho0", rho0_},
+          {"fluid_height_m", H_},
+          {"expected_max_velocity_m_per_s", v_expected_},
+          {"h_m", h_},
+          {"kernel", kernel_ == KernelKind::WendlandC2 ? "wendland_c2" : "cubic_spline"},
+          {"density_diffusion", diffusion_ == Diffusion::None      ? "none"
+                                : diffusion_ == Diffusion::Molteni ? "molteni"
+                                                                   : "fourtakas"}};
+}
+
+template class WcSph<2>;
+template class WcSph<3>;
+
+}  // namespace upm::sph

@@ -1,0 +1,101 @@
+// sph/wcsph — weakly-compressible SPH water with fixed wall particles.
+//
+// What it models (Jiang, Chen & Qiu, Eq. 1-4; Monaghan 1994):
+//   continuity   d rho_a/dt = sum_b m_b (v_a - v_b) . grad_a W_ab  + D_a           (Eq. 2)
+//   momentum     d v_a/dt   = -sum_b m_b (P_a/rho_a^2 + P_b/rho_b^2 + Pi_ab) grad_a W_ab
+//                             + sum_b m_b 4 nu (x_ab . grad_a W_ab) / ((rho_a + rho_b)(r^2 +
+//                             eta^2)) v_ab
+//                             + g                                                     (Eq. 2)
+//   state        P = B ((rho/rho0)^gamma - 1), B = rho0 c0^2 / gamma, gamma = 7          (Eq. 3)
+//   kernel       cubic spline (Eq. 4) or Wendland C2, support 2h.
+// Laminar viscosity: Morris et al. (1997) in the form of Lo & Shao (2002), nu = kinematic
+// viscosity. Artificial viscosity Pi_ab (Monaghan 1992): -alpha cbar mu_ab / rhobar for approaching
+// pairs,
+//   mu_ab = h v_ab . x_ab / (r^2 + eta^2), eta^2 = 0.01 h^2.
+// Density diffusion D_a = 2 delta h c0 sum_b V_b psi_ab (x_ab . grad_a W_ab) / (r^2 + eta^2), with
+//   psi_ab = (rho_a - rho_b) - rho^H_ab (Fourtakas et al. 2019, the default: the hydrostatic part
+//   rho^H_ab = rho0 (g . x_ab) / c0^2 is removed, so a column at rest is not diffused away), or
+//   psi_ab = rho_a - rho_b (Molteni & Colagrossi 2009; distorts a hydrostatic column near walls).
+//   Fluid-fluid pairs only. rho^H_ab is the linearised Tait relation, exact to O((rho0 g r/B)^2),
+//   about 1e-6 here.
+// Walls: fixed particles, pressure from Adami, Hu & Adams (2012):
+//   P_w = (sum_f P_f W_wf + (g - a_w) . sum_f rho_f (x_w - x_f) W_wf) / sum_f W_wf, clipped at 0
+//   (no suction at walls), rho_w from the inverse equation of state, wall volume dx^D, wall
+//   velocity 0 in the viscous terms (no slip). Computed in this module's pre-pass node, together
+//   with the fluid's equation of state.
+// Initial state: hydrostatic, P = rho0 |g| (surface - z) column by column, rho from the inverse
+//   Tait relation, mass rho dx^D, so a scene at rest starts at rest.
+// Speed of sound: c0 if given, else 10 max(v_expected, sqrt(|g| H)), H the fluid's height range and
+//   v_expected = max(sqrt(2 |g| H), initial speeds) unless given.
+// Time-step limits: acoustic h / (c_max + mu_max), force sqrt(h / |a|_max) (both times /time/cfl),
+//   viscous 0.125 h^2 / nu.
+// Defaults (cubic spline, alpha = 0.01, Fourtakas delta = 0.1, nu = 1e-6): the dam break and the
+//   tank stay stable and ordered with them; see docs/sph.md for the measurements.
+//
+// Parameters (/modules/sph/wcsph): kernel, c0 [m/s], expected_max_velocity [m/s], gamma,
+//   viscosity [m^2/s], artificial_viscosity [-], density_diffusion, delta [-], density_limit [-].
+// Reads: fluid position, velocity, density, mass; walls position. Writes: fluid pressure,
+//   sph_acceleration, drho; walls pressure and density.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "engine/module.hpp"
+#include "engine/particles.hpp"
+
+namespace upm::sph {
+
+enum class KernelKind { CubicSpline, WendlandC2 };
+enum class Diffusion { None, Fourtakas, Molteni };
+
+template <int D>
+class WcSph final : public Module<D> {
+ public:
+  using V = Vec<D>;
+  static schema::Json parameters(int dim);
+  WcSph(const schema::Json& params, const schema::Json& scene);
+
+  std::string key() const override { return "sph/wcsph"; }
+  double interaction_radius() const override { return 2.0 * h_; }
+  void setup(Scene<D>& sc) override;
+  bool has_prepass() const override { return true; }
+  void prepass(Scene<D>& sc) override;
+  std::vector<std::string> prepass_writes() const override;
+  void compute(Scene<D>& sc) override;
+  std::vector<std::string> writes() const override;
+  void dt_limits(std::vector<DtLimit>& out) const override;
+  double stored_energy(const Scene<D>& sc) const override;
+  schema::Json info() const override;
+
+  double c0() const { return c0_; }
+  double rho0() const { return rho0_; }
+
+ private:
+  template <class Kernel>
+  void interact(Scene<D>& sc, const Kernel& kernel);
+  template <class Kernel>
+  void wall_pressure(Scene<D>& sc, const Kernel& kernel);
+
+  // Parameters.
+  KernelKind kernel_;
+  Diffusion diffusion_;
+  double gamma_, nu_, alpha_, delta_, density_limit_;
+  double c0_given_ = 0, v_expected_given_ = 0;
+  // Derived.
+  double h_, dx_, rho0_ = 1000, c0_ = 0, B_ = 0, H_ = 0, v_expected_ = 0;
+  V g_;
+  // Handles, looked up once in setup().
+  ParticleSet<D>* fluid_ = nullptr;
+  ParticleSet<D>* walls_ = nullptr;
+  std::vector<V>* acc_ = nullptr;
+  std::vector<double>* drho_ = nullptr;
+  std::vector<double>* pressure_ = nullptr;
+  std::vector<double>* wall_pressure_ = nullptr;
+  // Per-step scratch (slot order of the current step).
+  std::vector<double> p_rho2_, sound_, wall_p_rho2_, wall_mass_;
+  // Limits from the last compute().
+  double c_max_ = 0, mu_max_ = 0, a_max_ = 0;
+};
+
+}  // namespace upm::sph

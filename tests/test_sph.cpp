@@ -1,0 +1,171 @@
+// sph/wcsph: kernels (2D, 3D), the hydrostatic tank, a reduced dam break against Martin & Moyce,
+// a small 3D dam break, and thread-count independence.
+#include <gtest/gtest.h>
+#include <oneapi/tbb/global_control.h>
+
+#include "dam_break.hpp"
+#include "modules/sph/kernels.hpp"
+
+namespace upm::test {
+namespace {
+
+using schema::Json;
+
+// Lattice sums with h = 8 dx approximate the integrals to better than 1e-4.
+template <int D, class K>
+void check_kernel() {
+  const double h = 0.1, dx = h / 8;
+  const K k(h);
+  const int n = static_cast<int>(std::ceil(2 * h / dx)) + 1;
+  double sum = 0;
+  Vec<D> grad = Vec<D>::Zero(), first_moment = Vec<D>::Zero();
+  std::array<int, D> i{};
+  const long total = static_cast<long>(std::pow(2 * n + 1, D));
+  for (long c = 0; c < total; ++c) {
+    long rem = c;
+    Vec<D> x;
+    for (int d = 0; d < D; ++d) {
+      i[d] = static_cast<int>(rem % (2 * n + 1)) - n;
+      rem /= 2 * n + 1;
+      x[d] = (i[d] + 0.25) * dx;  // off-centre lattice: symmetry is not built in
+    }
+    const double r = x.norm();
+    sum += k.W(r) * std::pow(dx, D);
+    grad += k.F(r) * x * std::pow(dx, D);
+    first_moment += k.W(r) * x * std::pow(dx, D);
+  }
+  EXPECT_NEAR(sum, 1.0, 2e-4);       // normalisation (Eq. 4's alpha_D)
+  EXPECT_LT(grad.norm(), 1e-3 / h);  // the gradient integrates to zero
+  EXPECT_NEAR(first_moment.norm(), 0.0, 1e-3 * h);
+  // F(r) r is dW/dr; compact support 2h; W continuous at q = 1.
+  for (double q = 0.05; q < 2.0; q += 0.05) {
+    const double r = q * h, e = 1e-7 * h;
+    EXPECT_NEAR(k.F(r) * r, (k.W(r + e) - k.W(r - e)) / (2 * e), 1e-5 * k.W(0) / h) << q;
+    EXPECT_LE(k.F(r), 0.0);
+  }
+  EXPECT_EQ(k.W(2 * h), 0.0);
+  EXPECT_EQ(k.F(2.0001 * h), 0.0);
+  EXPECT_NEAR(k.W(h * (1 - 1e-9)), k.W(h * (1 + 1e-9)), 1e-6 * k.W(0));
+}
+
+TEST(Kernel, CubicSpline2D) {
+  check_kernel<2, sph::CubicSpline<2>>();
+}
+TEST(Kernel, CubicSpline3D) {
+  check_kernel<3, sph::CubicSpline<3>>();
+}
+TEST(Kernel, WendlandC2_2D) {
+  check_kernel<2, sph::WendlandC2<2>>();
+}
+TEST(Kernel, WendlandC2_3D) {
+  check_kernel<3, sph::WendlandC2<3>>();
+}
+
+TEST(Kernel, PaperNormalisation) {
+  const double h = 0.3;
+  EXPECT_DOUBLE_EQ(sph::CubicSpline<2>(h).W(0), 10.0 / (7.0 * M_PI * h * h));
+  EXPECT_DOUBLE_EQ(sph::CubicSpline<3>(h).W(0), 1.0 / (M_PI * h * h * h));
+}
+
+TEST(Hydrostatic, PressureMatchesRhoGDepthAfterSettling) {
+  const Json doc = load_shipped("hydrostatic.json");
+  const Registry& reg = modules::registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  std::vector<double> ke;
+  sim.after_step = [&](const Scene<2>& sc) {
+    const auto& f = *sc.find("fluid");
+    double e = 0;
+    for (std::size_t i = 0; i < f.size(); ++i)
+      e += 0.5 * f.mass()[i] * f.velocity()[i].squaredNorm();
+    ke.push_back(e);
+  };
+  sim.run();
+  const auto& f = *sim.scene().find("fluid");
+  const auto& p = f.get<double>("pressure");
+  const double H = 0.3, rho0 = 1000, g = 9.81, width = 0.5;
+  double err = 0;
+  int count = 0;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    const Vec<2>& x = f.position()[i];
+    // No particle escapes the tank (inner box [0, 0.5] x [0, 0.6]).
+    EXPECT_TRUE(x.x() > 0 && x.x() < width && x.y() > 0 && x.y() < 0.6) << f.id()[i];
+    if (x.y() < 0.25 * H) {
+      err += std::abs(p[i] - rho0 * g * (H - x.y()));
+      ++count;
+    }
+  }
+  ASSERT_GT(count, 100);
+  const double rel = err / count / (rho0 * g * H);
+  RecordProperty("bottom_quarter_pressure_error", std::to_string(rel));
+  std::cout << "hydrostatic: mean |p - rho0 g depth| in the bottom quarter = " << rel
+            << " rho0 g H\n";
+  EXPECT_LT(rel, 0.02);  // the criterion: 2 % of rho0 g H
+  // Kinetic energy decays: the last tenth of the run holds less than the peak, by far.
+  const double peak = *std::max_element(ke.begin(), ke.end());
+  const double late = *std::max_element(ke.end() - ke.size() / 10, ke.end());
+  EXPECT_GT(peak, 0.0);
+  EXPECT_LT(late, 0.5 * peak);
+}
+
+// The shipped dam break at half its resolution (a/20): the same tolerances as the validation.
+TEST(DamBreak, ReducedResolutionAgainstMartinMoyce) {
+  const auto r = run_dam_break({"/spacing=0.0028575"});
+  std::cout << "dam break a/20: front RMS " << r.front_rms << " (shift dT = " << r.front_shift
+            << "), residual height RMS " << r.residual_rms << ", " << r.fluid
+            << " fluid particles, " << r.wall_s << " s\n";
+  EXPECT_LT(r.front_rms, 0.10);
+  EXPECT_LE(std::abs(r.front_shift), 0.3);
+  EXPECT_LT(r.residual_rms, 0.10);
+}
+
+TEST(DamBreak, ThreadCountDoesNotChangeResults) {
+  auto run = [](int threads) {
+    Json doc = load_shipped("dam_break.json");
+    apply_override(doc, "/spacing=0.0028575");
+    apply_override(doc, "/time/end=0.08");
+    tbb::global_control control(tbb::global_control::max_allowed_parallelism, threads);
+    const Registry& reg = modules::registry();
+    Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+    sim.run();
+    const auto& f = *sim.scene().find("fluid");
+    std::map<Id, Vec<2>> x;
+    for (std::size_t i = 0; i < f.size(); ++i)
+      x[f.id()[i]] = f.position()[i];
+    return x;
+  };
+  const auto one = run(1), two = run(2);
+  ASSERT_EQ(one.size(), two.size());
+  for (const auto& [id, x] : one)
+    ASSERT_EQ(x, two.at(id)) << "particle " << id;
+}
+
+TEST(DamBreak, Small3DRunsStable) {
+  Json doc = load_shipped("dam_break.json");
+  const double a = 0.05715, dx = a / 10;
+  apply_override(doc, "/dimension=3");
+  apply_override(doc, "/spacing=" + std::to_string(dx));
+  apply_override(doc, "/gravity=[0,0,-9.81]");
+  apply_override(doc, "/time/end=0.15");
+  apply_override(doc, "/domain={\"min\":[-0.03,-0.03,-0.03],\"max\":[0.33,0.06,0.2]}");
+  apply_override(doc, "/sets/fluid/blocks/0={\"min\":[0,0,0],\"max\":[" + std::to_string(a) +
+                          ",0.02857,0.1143]}");
+  apply_override(doc, "/sets/walls/tanks/0={\"min\":[0,0,0],\"max\":[0.3,0.02857,0.17]}");
+  const Registry& reg = modules::registry();
+  Simulation<3> sim(build_scene<3>(resolve_config(doc, reg), reg), {});
+  const auto report = sim.run();
+  const auto& f = *sim.scene().find("fluid");
+  double front = 0;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    const Vec<3>& x = f.position()[i];
+    front = std::max(front, x.x());
+    EXPECT_TRUE(x.x() > 0 && x.x() < 0.3 && x.y() > 0 && x.y() < 0.02857 && x.z() > 0)
+        << "particle " << f.id()[i] << " escaped";
+  }
+  EXPECT_GT(front / a, 2.0);  // the column collapsed and the surge ran out
+  const auto& b = report.summary["budget"];
+  EXPECT_GT(b["dissipated"].get<double>(), 0.0);  // energy is lost, not created
+  EXPECT_LT(b["end"]["total"].get<double>(), b["start"]["total"].get<double>());
+}
+
+}  // namespace
+}  // namespace upm::test
