@@ -205,7 +205,7 @@ RunReport Simulation<D>::run() {
   long long k_out = 1;
   const auto wall0 = Clock::now();
   try {
-    while (sc.time < sc.end_time) {
+    while (sc.time < sc.end_time && (opt_.max_steps <= 0 || sc.step < opt_.max_steps)) {
       if (opt_.stop_signal && opt_.stop_signal->load() != 0) {
         report.signal = opt_.stop_signal->load();
         status = "interrupted";

@@ -20,6 +20,7 @@ struct RunOptions {
   std::ostream* log = nullptr;  // progress and log lines; nullptr: silent
   bool progress_tty = false;    // redraw one progress line instead of printing log lines
   const std::atomic<int>* stop_signal = nullptr;  // non-zero: finish the step and stop cleanly
+  long long max_steps = 0;                        // > 0: stop after this many steps (benchmarks)
 };
 
 struct RunReport {

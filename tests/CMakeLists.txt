@@ -27,3 +27,11 @@ target_link_libraries(test_output PRIVATE VTK::CommonCore VTK::CommonDataModel V
                                           VTK::IOXMLParser)
 
 upm_test(test_sph test_sph.cpp)
+
+# Validation at the shipped resolutions: `ctest --test-dir build -L validation`.
+add_executable(test_sph_validation test_sph_validation.cpp)
+target_link_libraries(test_sph_validation PRIVATE upm_modules upm_engine GTest::gtest
+                                                  GTest::gtest_main)
+target_compile_definitions(test_sph_validation PRIVATE ${UPM_TEST_DEFINES})
+gtest_discover_tests(test_sph_validation PROPERTIES LABELS "validation" TIMEOUT 1800
+                     DISCOVERY_TIMEOUT 60)

@@ -4,6 +4,7 @@
 #include <oneapi/tbb/global_control.h>
 
 #include "dam_break.hpp"
+#include "engine/geometry.hpp"
 #include "modules/sph/kernels.hpp"
 
 namespace upm::test {
@@ -109,7 +110,7 @@ TEST(Hydrostatic, PressureMatchesRhoGDepthAfterSettling) {
 
 // The shipped dam break at half its resolution (a/20): the same tolerances as the validation.
 TEST(DamBreak, ReducedResolutionAgainstMartinMoyce) {
-  const auto r = run_dam_break({"/spacing=0.0028575"});
+  const auto r = run_dam_break({"/spacing=0.0028575"});  // a/20
   std::cout << "dam break a/20: front RMS " << r.front_rms << " (shift dT = " << r.front_shift
             << "), residual height RMS " << r.residual_rms << ", " << r.fluid
             << " fluid particles, " << r.wall_s << " s\n";
@@ -158,13 +159,118 @@ TEST(DamBreak, Small3DRunsStable) {
   for (std::size_t i = 0; i < f.size(); ++i) {
     const Vec<3>& x = f.position()[i];
     front = std::max(front, x.x());
-    EXPECT_TRUE(x.x() > 0 && x.x() < 0.3 && x.y() > 0 && x.y() < 0.02857 && x.z() > 0)
-        << "particle " << f.id()[i] << " escaped";
+    // Not past the first wall layer (half a spacing outside the inner box).
+    const double m = 0.5 * dx;
+    EXPECT_TRUE(x.x() > -m && x.x() < 0.3 + m && x.y() > -m && x.y() < 0.02857 + m && x.z() > -m)
+        << "particle " << f.id()[i] << " escaped to " << x.transpose();
   }
   EXPECT_GT(front / a, 2.0);  // the column collapsed and the surge ran out
   const auto& b = report.summary["budget"];
   EXPECT_GT(b["dissipated"].get<double>(), 0.0);  // energy is lost, not created
   EXPECT_LT(b["end"]["total"].get<double>(), b["start"]["total"].get<double>());
+}
+
+}  // namespace
+}  // namespace upm::test
+
+namespace upm::test {
+namespace {
+
+// A dam break into a polyline basin: a step with two convex corners, a ramp and two concave
+// corners. No fluid particle may end up on the solid side of the line.
+Json polyline_scene() {
+  return Json::parse(R"({
+    "spacing": 0.005,
+    "domain": {"min": [-0.05, -0.05], "max": [0.66, 1.6]},
+    "time": {"end": 0.6},
+    "output": {"interval": 0.1},
+    "sets": {
+      "fluid": {"density": 1000, "blocks": [{"min": [0, 0], "max": [0.12, 0.24]}]},
+      "walls": {"density": 1000, "polylines": [{"points": [[0, 1.5], [0, 0], [0.25, 0],
+          [0.25, 0.04], [0.32, 0.04], [0.32, 0], [0.45, 0], [0.6, 0.1], [0.6, 1.5]]}]}
+    },
+    "modules": {"sph": {"wcsph": {}}}
+  })");
+}
+
+Polyline basin_line(const Json& doc) {
+  std::vector<Vec<2>> pts;
+  for (const auto& p : doc["sets"]["walls"]["polylines"][0]["points"])
+    pts.emplace_back(p[0].get<double>(), p[1].get<double>());
+  return Polyline(pts, true);
+}
+
+TEST(PolylineWalls, NoLeakThroughCornersOrSlopes) {
+  const Json doc = polyline_scene();
+  const Registry& reg = modules::registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  const Polyline line = basin_line(doc);
+  // Walls cover the convex corners of the step.
+  const auto& w = *sim.scene().find("walls");
+  for (const Vec<2>& corner : {Vec<2>(0.25, 0.04), Vec<2>(0.32, 0.04)}) {
+    int near = 0;
+    for (const auto& x : w.position())
+      near += (x - corner).norm() < 0.008;
+    EXPECT_GE(near, 2) << corner.transpose();
+  }
+  // A particle centre may graze the line by a fraction of a spacing at a corner (the wall surface
+  // is resolved to its particles, half a spacing inside); leaking is getting past the first wall
+  // layer, at half a spacing depth.
+  double max_x = 0, max_depth = -1;
+  sim.after_step = [&](const Scene<2>& sc) {
+    const auto& f = *sc.find("fluid");
+    for (const auto& x : f.position()) {
+      const auto c = line.closest(x);
+      if (!c.beyond_end) max_depth = std::max(max_depth, c.depth);
+      max_x = std::max(max_x, x.x());
+    }
+  };
+  sim.run();
+  const double dx = doc["spacing"].get<double>();
+  std::cout << "polyline basin: deepest fluid particle " << max_depth / dx << " dx into the wall\n";
+  EXPECT_LT(max_depth, 0.5 * dx);
+  EXPECT_GT(max_x, 0.45);  // the surge passed the step and reached the ramp
+}
+
+TEST(PolylineWalls, OtherSetsAreClippedAgainstTheLine) {
+  Json doc = polyline_scene();
+  doc["sets"]["fluid"]["blocks"][0] = Json::parse(R"({"min": [0, 0], "max": [0.6, 0.1]})");
+  const Registry& reg = modules::registry();
+  auto sc = build_scene<2>(resolve_config(doc, reg), reg);
+  const Polyline line = basin_line(doc);
+  const auto& f = *sc->find("fluid");
+  ASSERT_GT(f.size(), 1000u);
+  for (const auto& x : f.position())
+    EXPECT_LT(line.closest(x).depth, -0.49 * 0.005) << x.transpose();
+}
+
+TEST(PolylineWalls, PolylinesAre2DOnly) {
+  Json doc = load_shipped("dam_break.json");
+  apply_override(doc, "/dimension=3");
+  apply_override(doc, "/gravity=[0,0,-9.81]");
+  apply_override(doc, "/domain={\"min\":[-1,-1,-1],\"max\":[1,1,1]}");
+  apply_override(doc, "/sets/fluid/blocks/0={\"min\":[0,0,0],\"max\":[0.1,0.1,0.1]}");
+  apply_override(doc, "/sets/walls/tanks=[]");
+  apply_override(doc, "/sets/walls/polylines=[{\"points\":[[0,0,0],[1,0,0]]}]");
+  try {
+    const Registry& reg = modules::registry();
+    build_scene<3>(resolve_config(doc, reg), reg);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.where(), "/sets/walls/polylines/0");
+  }
+}
+
+TEST(SphConfig, WallLayersMustCoverTheKernel) {
+  Json doc = load_shipped("dam_break.json");
+  apply_override(doc, "/sets/walls/layers=2");
+  try {
+    resolve_config(doc, modules::registry());
+    build_scene<2>(resolve_config(doc, modules::registry()), modules::registry());
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.where(), "/sets/walls/layers");
+  }
 }
 
 }  // namespace

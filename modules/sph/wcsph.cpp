@@ -70,8 +70,12 @@ Json WcSph<D>::parameters(int) {
        {"delta",
         schema::number(
             {.doc = "density diffusion coefficient delta", .def = 0.1, .min = 0.0, .max = 1.0})},
+       {"negative_pressure",
+        schema::string("fluid pressure below zero: keep it (tension) or clip it to zero", "clip",
+                       {"keep", "clip"})},
        {"density_limit",
-        schema::number({.doc = "largest |rho/rho0 - 1| before the run is stopped as unstable",
+        schema::number({.doc = "compression rho/rho0 - 1 above which the run is stopped as "
+                               "unstable; expansion is floored at rho0 (1 - limit)",
                         .def = 0.3,
                         .max = 1.0,
                         .gt = 0.0})}});
@@ -88,6 +92,7 @@ WcSph<D>::WcSph(const Json& p, const Json& scene) {
   alpha_ = p["artificial_viscosity"].get<double>();
   delta_ = p["delta"].get<double>();
   density_limit_ = p["density_limit"].get<double>();
+  clip_negative_ = p["negative_pressure"] == "clip";
   if (p.contains("c0")) c0_given_ = p["c0"].get<double>();
   if (p.contains("expected_max_velocity"))
     v_expected_given_ = p["expected_max_velocity"].get<double>();
@@ -165,7 +170,7 @@ void WcSph<D>::setup(Scene<D>& sc) {
 
 template <int D>
 std::vector<std::string> WcSph<D>::prepass_writes() const {
-  std::vector<std::string> w = {"fluid/pressure"};
+  std::vector<std::string> w = {"fluid/pressure", "fluid/density"};
   if (walls_) w.insert(w.end(), {"walls/pressure", "walls/density"});
   return w;
 }
@@ -180,15 +185,23 @@ void WcSph<D>::prepass(Scene<D>& sc) {
   const std::size_t n = fluid_->size();
   p_rho2_.resize(n);
   sound_.resize(n);
-  const auto& rho = fluid_->density();
+  auto& rho = fluid_->density();
   auto& p = *pressure_;
   std::atomic<bool> bad{false};
+  // With clipped pressure the density is kept at or above rho0: a particle that meets a wall or
+  // the bulk then builds pressure at once instead of first re-compressing from a splash's
+  // expanded state (which lets droplets sink into walls).
+  const double floor = clip_negative_ ? rho0_ : rho0_ * (1.0 - density_limit_);
   const double cexp = 0.5 * (gamma_ - 1.0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      // Expansion (splashes, flow leaving a convex corner) is floored; compression beyond the
+      // limit, or a non-finite density, is an instability and stops the run.
+      if (rho[i] < floor) rho[i] = floor;
       const double ratio = rho[i] / rho0_;
-      if (!(std::abs(ratio - 1.0) <= density_limit_)) bad.store(true, std::memory_order_relaxed);
+      if (!(ratio - 1.0 <= density_limit_)) bad.store(true, std::memory_order_relaxed);
       p[i] = B_ * (tait_power(ratio, gamma_) - 1.0);  // Eq. 3
+      if (clip_negative_) p[i] = std::max(p[i], 0.0);
       p_rho2_[i] = p[i] / (rho[i] * rho[i]);
       sound_[i] = gamma_ == 7.0 ? c0_ * ratio * ratio * ratio : c0_ * std::pow(ratio, cexp);
     }
@@ -196,10 +209,12 @@ void WcSph<D>::prepass(Scene<D>& sc) {
   if (bad) {
     std::size_t worst = 0;
     for (std::size_t i = 0; i < n; ++i)
-      if (!(std::abs(rho[i] / rho0_ - 1) <= std::abs(rho[worst] / rho0_ - 1))) worst = i;
+      if (!(rho[i] <= rho[worst])) worst = i;
     std::ostringstream os;
-    os << "density " << rho[worst] << " kg/m^3 is " << rho[worst] / rho0_
-       << " rho0, outside the sane range 1 +- " << density_limit_
+    os << "density " << rho[worst] << " kg/m^3 at (";
+    for (int d = 0; d < D; ++d)
+      os << (d ? ", " : "") << fluid_->position()[worst][d];
+    os << ") is " << rho[worst] / rho0_ << " rho0, above the sane limit 1 + " << density_limit_
        << ": the run went unstable or c0 = " << c0_
        << " m/s is too low for the flow; reduce /time/cfl or raise " << kPtr << "/c0";
     RunError e("sph/wcsph", fluid_->id()[worst], os.str());
@@ -317,7 +332,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
                   const double vr = vi.dot(dx);  // wall velocity 0
                   const double mw = wall_mass_[w], rhow = wrho[w];
                   dr += mw * vr * F;
-                  double pij = pi + wall_p_rho2_[w];
+                  double pij = std::max(pi, 0.0) + wall_p_rho2_[w];  // no suction at walls
                   if (vr < 0) {
                     const double mu = h * vr / (r2 + eta2);
                     mu_max = std::max(mu_max, -mu);

@@ -82,6 +82,7 @@ class WcSph final : public Module<D> {
   Diffusion diffusion_;
   double gamma_, nu_, alpha_, delta_, density_limit_;
   double c0_given_ = 0, v_expected_given_ = 0;
+  bool clip_negative_ = false;
   // Derived.
   double h_, dx_, rho0_ = 1000, c0_ = 0, B_ = 0, H_ = 0, v_expected_ = 0;
   V g_;

@@ -1,0 +1,116 @@
+// upm-bench: particle-steps per second of a scene, for 1, 2, ... threads, measured in one run.
+//
+//   upm-bench --config configs/dam_break.json --set-particles fluid=100000 --steps 300 --threads
+//   1,2
+//
+// --set-particles SET=N rescales /spacing so that set SET holds about N particles (the scene keeps
+// its geometry). The run covers the first --steps steps after t = 0 and writes no output. Prints,
+// per thread count: particles, steps, wall time of the time loop, particle-steps/s of all particles
+// and of the named set, force evaluations/s, seconds per graph node, and the speed-up over the
+// first thread count. Compare figures only within one run: the machines are noisy.
+#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/info.h>
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+
+#include "engine/config.hpp"
+#include "engine/errors.hpp"
+#include "engine/simulation.hpp"
+#include "modules/registry.hpp"
+
+using namespace upm;
+
+template <int D>
+int bench(const schema::Json& resolved, const std::vector<int>& threads, long long steps,
+          const std::string& set_name) {
+  const Registry& reg = modules::registry();
+  double base = 0;
+  std::cout << std::left << std::setw(8) << "threads" << std::setw(11) << "particles"
+            << std::setw(8) << "steps" << std::setw(10) << "wall_s" << std::setw(16) << "p-steps/s"
+            << std::setw(16) << (set_name + " p-steps/s") << std::setw(16) << "force evals/s"
+            << std::setw(9) << "speedup"
+            << "seconds per node\n";
+  for (const int t : threads) {
+    tbb::global_control control(tbb::global_control::max_allowed_parallelism, t);
+    RunOptions opt;
+    opt.max_steps = steps;
+    Simulation<D> sim(build_scene<D>(resolved, reg), opt);
+    const ParticleSet<D>* set = sim.scene().find(set_name);
+    if (!set) throw ConfigError("/sets/" + set_name, "the scene has no such set");
+    const schema::Json s = sim.run().summary;
+    const double wall = s["wall_time_s"].get<double>();
+    const double n_steps = s["steps"].get<double>();
+    const double set_rate = static_cast<double>(set->size()) * n_steps / wall;
+    if (base == 0) base = wall;
+    std::cout << std::left << std::setw(8) << t << std::setw(11) << s["particles"].get<long>()
+              << std::setw(8) << s["steps"].get<long>() << std::setw(10) << std::setprecision(4)
+              << wall << std::setw(16) << std::setprecision(4)
+              << s["particle_steps_per_second"].get<double>() << std::setw(16) << set_rate
+              << std::setw(16) << set_rate * s["force_evaluations_per_step"].get<double>()
+              << std::setw(9) << std::setprecision(3) << base / wall;
+    for (const auto& [node, sec] : s["node_seconds"].items())
+      std::cout << node << "=" << std::setprecision(3) << sec.template get<double>() << " ";
+    std::cout << "\n";
+  }
+  return 0;
+}
+
+int main(int argc, char** argv) {
+  CLI::App app{"upm-bench: particle-steps per second against the thread count"};
+  std::string config, target;
+  std::vector<std::string> overrides;
+  std::vector<int> threads;
+  long long steps = 300;
+  app.add_option("--config", config, "scene file")->required();
+  app.add_option("--set", overrides, "override /json/pointer=VALUE")
+      ->type_size(1)
+      ->allow_extra_args(false);
+  app.add_option("--set-particles", target,
+                 "SET=N: rescale /spacing so SET holds about N particles");
+  app.add_option("--steps", steps, "steps to time (after the evaluation at t = 0)");
+  app.add_option("--threads", threads, "thread counts (default 1, 2, ... all cores)")
+      ->delimiter(',');
+  CLI11_PARSE(app, argc, argv);
+  if (threads.empty())
+    for (int t = 1; t <= tbb::info::default_concurrency(); ++t)
+      threads.push_back(t);
+  try {
+    schema::Json doc = load_config_file(config);
+    for (const auto& o : overrides)
+      apply_override(doc, o);
+    std::string set_name = "fluid";
+    schema::Json resolved = resolve_config(doc, modules::registry());
+    if (!target.empty()) {
+      const auto eq = target.find('=');
+      if (eq == std::string::npos) throw UsageError("--set-particles expects SET=N");
+      set_name = target.substr(0, eq);
+      const double want = std::stod(target.substr(eq + 1));
+      const int dim = resolved["dimension"].get<int>();
+      // Two passes: the count depends on the lattice, so rescale, count, rescale once more.
+      for (int pass = 0; pass < 2; ++pass) {
+        std::size_t have = 0;
+        if (dim == 2) {
+          auto sc = build_scene<2>(resolved, modules::registry());
+          if (auto* s = sc->find(set_name)) have = s->size();
+        } else {
+          auto sc = build_scene<3>(resolved, modules::registry());
+          if (auto* s = sc->find(set_name)) have = s->size();
+        }
+        if (have == 0) throw ConfigError("/sets/" + set_name, "no such set in the scene");
+        const double dx = resolved["spacing"].get<double>() * std::pow(have / want, 1.0 / dim);
+        doc["spacing"] = dx;
+        resolved = resolve_config(doc, modules::registry());
+      }
+    }
+    std::cout << "upm-bench: " << config << ", spacing " << resolved["spacing"] << " m, " << steps
+              << " steps\n";
+    return resolved["dimension"] == 3 ? bench<3>(resolved, threads, steps, set_name)
+                                      : bench<2>(resolved, threads, steps, set_name);
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+}
