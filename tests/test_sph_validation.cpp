@@ -51,8 +51,8 @@ TEST(DamBreakValidation, ResolutionStudy) {
 namespace upm::test {
 namespace {
 
-// The options at the shipped resolution, for the docs (which default and why). Asserts only that
-// the defaults are among the stable ones; the table is printed.
+// The options at a/40 (half the shipped resolution, to keep the study short), for the docs (which
+// default and why). Asserts that the defaults pass; the table is printed.
 TEST(DamBreakValidation, OptionStudy) {
   const std::vector<std::pair<std::string, std::vector<std::string>>> variants = {
       {"defaults", {}},
@@ -65,7 +65,9 @@ TEST(DamBreakValidation, OptionStudy) {
   };
   for (const auto& [name, overrides] : variants) {
     try {
-      const auto r = run_dam_break(overrides);
+      auto o = overrides;
+      o.push_back("/spacing=0.00142875");  // a/40
+      const auto r = run_dam_break(o);
       std::cout << "option study | " << name << " | front RMS " << r.front_rms << " | dT "
                 << r.front_shift << " | residual RMS " << r.residual_rms << " | " << r.wall_s
                 << " s\n";

@@ -19,23 +19,29 @@
 //   Fluid-fluid pairs only. rho^H_ab is the linearised Tait relation, exact to O((rho0 g r/B)^2),
 //   about 1e-6 here.
 // Walls: fixed particles, pressure from Adami, Hu & Adams (2012):
-//   P_w = (sum_f P_f W_wf + (g - a_w) . sum_f rho_f (x_w - x_f) W_wf) / sum_f W_wf, clipped at 0
-//   (no suction at walls), rho_w from the inverse equation of state, wall volume dx^D, wall
-//   velocity 0 in the viscous terms (no slip). Computed in this module's pre-pass node, together
-//   with the fluid's equation of state.
+//   P_w = (sum_f P_f W_wf + (g - a_w) . sum_f rho_f (x_w - x_f) W_wf) / sum_f W_wf, clipped at 0,
+//   rho_w from the inverse equation of state, wall volume dx^D, wall velocity 0 in the viscous
+//   terms (no slip). In the fluid-wall pressure term the fluid particle's pressure enters as
+//   max(P_a, 0): no suction at walls. Computed in this module's pre-pass node, together with the
+//   fluid's equation of state.
+// Tension: by default (negative_pressure = "clip") the fluid pressure is clipped at 0 and the
+//   density floored at rho0: a free surface carries no tension, and a splash re-entering the bulk
+//   or meeting a wall builds pressure at once. With "keep", the density is floored at
+//   rho0 (1 - density_limit) instead. Compression beyond density_limit stops the run.
 // Initial state: hydrostatic, P = rho0 |g| (surface - z) column by column, rho from the inverse
 //   Tait relation, mass rho dx^D, so a scene at rest starts at rest.
 // Speed of sound: c0 if given, else 10 max(v_expected, sqrt(|g| H)), H the fluid's height range and
 //   v_expected = max(sqrt(2 |g| H), initial speeds) unless given.
 // Time-step limits: acoustic h / (c_max + mu_max), force sqrt(h / |a|_max) (both times /time/cfl),
 //   viscous 0.125 h^2 / nu.
-// Defaults (cubic spline, alpha = 0.01, Fourtakas delta = 0.1, nu = 1e-6): the dam break and the
-//   tank stay stable and ordered with them; see docs/sph.md for the measurements.
+// Defaults (cubic spline, alpha = 0.01, Fourtakas delta = 0.1, nu = 1e-6, clipped tension): the
+//   dam break and the tank stay stable and accurate with them; docs/sph.md has the measurements.
 //
 // Parameters (/modules/sph/wcsph): kernel, c0 [m/s], expected_max_velocity [m/s], gamma,
-//   viscosity [m^2/s], artificial_viscosity [-], density_diffusion, delta [-], density_limit [-].
-// Reads: fluid position, velocity, density, mass; walls position. Writes: fluid pressure,
-//   sph_acceleration, drho; walls pressure and density.
+//   viscosity [m^2/s], artificial_viscosity [-], density_diffusion, delta [-], negative_pressure,
+//   density_limit [-].
+// Reads: fluid position, velocity, mass; walls position. Writes: fluid pressure and density (the
+//   floor, pre-pass), sph_acceleration, drho; walls pressure and density.
 #pragma once
 
 #include <string>
