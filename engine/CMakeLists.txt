@@ -1,6 +1,7 @@
 configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/engine/version.hpp @ONLY)
 
 add_library(upm_engine STATIC
+  checkpoint.cpp
   cli.cpp
   config.cpp
   output.cpp

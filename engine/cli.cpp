@@ -10,6 +10,7 @@
 #include <iostream>
 #include <memory>
 
+#include "engine/checkpoint.hpp"
 #include "engine/config.hpp"
 #include "engine/errors.hpp"
 #include "engine/scene.hpp"
@@ -28,8 +29,9 @@ extern "C" void on_signal(int sig) {
 }
 
 struct Request {
-  std::string config, out_dir;
+  std::string config, out_dir, resume;
   bool validate_only = false, print_config = false;
+  const CheckpointData* checkpoint = nullptr;
 };
 
 template <int D>
@@ -53,6 +55,7 @@ int run_dimension(const schema::Json& resolved, const Registry& registry, const 
   opt.progress_tty = &err == &std::cerr && ::isatty(STDERR_FILENO);
   opt.stop_signal = &g_stop;
   Simulation<D> sim(std::move(scene), opt);
+  if (rq.checkpoint) sim.restore(*rq.checkpoint);
   const RunReport report = sim.run();
   const auto& s = report.summary;
   err << "[upm] " << s["status"].get<std::string>() << ": " << s["steps"]
@@ -84,7 +87,11 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, 
   int threads = 0;
   std::vector<std::string> overrides;
   bool print_docs = false, print_schema = false;
-  app.add_option("--config,-c", rq.config, "scene file (plain JSON)");
+  auto* config_opt = app.add_option("--config,-c", rq.config, "scene file (plain JSON)");
+  app.add_option("--resume", rq.resume,
+                 "continue the run in DIR from its last checkpoint (--set may change /time and "
+                 "/output, e.g. --set /time/end=T to extend a finished run)")
+      ->excludes(config_opt);
   app.add_option("--out,-o", rq.out_dir, "output directory (default out/<config file stem>)");
   app.add_option("--threads,-t", threads, "worker threads (default: all cores)")
       ->check(CLI::Range(1, 4096));
@@ -116,6 +123,28 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, 
              "declarations; do not edit. Vectors have `dimension` components (2 shown).\n\n"
           << schema::markdown(scene_schema(2, registry), "2D scene");
       return 0;
+    }
+    CheckpointData checkpoint;
+    if (!rq.resume.empty()) {
+      checkpoint = load_checkpoint(latest_checkpoint(rq.resume));
+      schema::Json doc = checkpoint.meta.at("config");
+      for (const auto& o : overrides) {
+        if (o.rfind("/time/", 0) != 0 && o.rfind("/output/", 0) != 0)
+          throw UsageError("--set " + o + ": a resumed run may change only /time/... and " +
+                           "/output/... (the scene itself is the checkpoint's)");
+        apply_override(doc, o);
+      }
+      const schema::Json resolved = resolve_config(std::move(doc), registry);
+      rq.out_dir = rq.resume;
+      rq.config = checkpoint.meta.value("config_path", rq.resume);
+      rq.checkpoint = &checkpoint;
+      std::unique_ptr<tbb::global_control> control;
+      if (threads > 0)
+        control = std::make_unique<tbb::global_control>(
+            tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads));
+      if (resolved["dimension"].get<int>() == 3)
+        return run_dimension<3>(resolved, registry, rq, out, err);
+      return run_dimension<2>(resolved, registry, rq, out, err);
     }
     if (rq.config.empty()) {
       if (print_schema) {

@@ -71,6 +71,9 @@ int config_dimension(const Json& doc) {
 
 Json resolve_config(Json doc, const Registry& registry) {
   schema::resolve(doc, scene_schema(config_dimension(doc), registry));
+  // A derived default, written out so the resolved config shows the value used.
+  if (!doc["output"].contains("checkpoint_interval"))
+    doc["output"]["checkpoint_interval"] = 10.0 * doc["output"]["interval"].get<double>();
   return doc;
 }
 

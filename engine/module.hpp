@@ -57,6 +57,10 @@ class Module {
   virtual std::vector<std::string> prepass_writes() const { return {}; }
   // Derived parameters (speed of sound, ...) for summary.json and the log.
   virtual schema::Json info() const { return schema::Json::object(); }
+  // State beyond the particle fields that a checkpoint must carry to continue bit for bit
+  // (derived constants, the limits of the last compute()). Doubles survive JSON exactly.
+  virtual schema::Json save_state() const { return schema::Json::object(); }
+  virtual void load_state(const schema::Json& /*state*/) {}
 };
 
 // How a module is described and made. `parameters(dim)` returns the object schema of

@@ -126,7 +126,21 @@ void write_vtu(const SetSnapshot& s, const std::string& path) {
   if (ec) throw IoError(path, "cannot rename from " + tmp + ": " + ec.message());
 }
 
-SeriesWriter::SeriesWriter(std::string out_dir, const std::vector<std::string>& sets)
+nlohmann::ordered_json SeriesWriter::entries(std::size_t k) const {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (const auto& [t, file] : entries_.at(k))
+    out.push_back({t, file});
+  return out;
+}
+
+void SeriesWriter::set_entries(std::size_t k, const nlohmann::ordered_json& e, int frames) {
+  entries_.at(k).clear();
+  for (const auto& item : e)
+    entries_[k].emplace_back(item[0].get<double>(), item[1].get<std::string>());
+  frames_ = frames;
+}
+
+SeriesWriter::SeriesWriter(std::string out_dir, const std::vector<std::string>& sets, bool fresh)
     : dir_(std::move(out_dir)), sets_(sets), entries_(sets.size()) {
   for (const auto& s : sets_) {
     const fs::path sub = fs::path(dir_) / s;
@@ -134,6 +148,7 @@ SeriesWriter::SeriesWriter(std::string out_dir, const std::vector<std::string>& 
     fs::create_directories(sub, ec);
     if (ec) throw IoError(sub.string(), "cannot create directory: " + ec.message());
     // Frames of an earlier run in the same directory would be mistaken for this run's.
+    if (!fresh) continue;
     for (const auto& e : fs::directory_iterator(sub, ec))
       if (e.path().extension() == ".vtu" && e.path().filename().string().rfind(s + "_", 0) == 0)
         fs::remove(e.path(), ec);

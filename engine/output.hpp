@@ -13,6 +13,8 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "engine/particles.hpp"
 
 namespace upm {
@@ -43,7 +45,11 @@ void write_vtu(const SetSnapshot& s, const std::string& path);
 // The .pvd series of every set of a run.
 class SeriesWriter {
  public:
-  SeriesWriter(std::string out_dir, const std::vector<std::string>& sets);
+  // fresh: delete the frames an earlier run left in the set folders (not when resuming).
+  SeriesWriter(std::string out_dir, const std::vector<std::string>& sets, bool fresh = true);
+  // The (time, file) entries of set k, and restoring them when a run resumes.
+  nlohmann::ordered_json entries(std::size_t k) const;
+  void set_entries(std::size_t k, const nlohmann::ordered_json& e, int frames);
   // Writes frame `index` of every set, then rewrites each set's .pvd.
   void write(const std::vector<SetSnapshot>& frame, int index);
   int frames() const { return frames_; }

@@ -29,6 +29,10 @@ class FieldBase {
   // New slot k takes the value of old slot order[k].
   virtual void permute(const std::vector<Index>& order) = 0;
   virtual const std::type_info& type() const = 0;
+  // Raw storage, for checkpoints (every field type is trivially copyable).
+  virtual std::size_t element_size() const = 0;
+  virtual char* bytes() = 0;
+  virtual const char* bytes() const = 0;
 
  private:
   std::string name_;
@@ -48,6 +52,9 @@ class Field final : public FieldBase {
     data.swap(out);
   }
   const std::type_info& type() const override { return typeid(T); }
+  std::size_t element_size() const override { return sizeof(T); }
+  char* bytes() override { return reinterpret_cast<char*>(data.data()); }
+  const char* bytes() const override { return reinterpret_cast<const char*>(data.data()); }
 };
 
 template <int D>
@@ -114,6 +121,10 @@ class ParticleSet {
   }
   // Fields in registration order (deterministic output layout).
   const std::vector<FieldBase*>& fields() const { return order_; }
+  FieldBase* field(const std::string& name) {
+    auto it = fields_.find(name);
+    return it == fields_.end() ? nullptr : it->second.get();
+  }
 
   // The fields every set has, as direct references.
   std::vector<V>& position() { return *position_; }

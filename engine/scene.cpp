@@ -343,7 +343,12 @@ Json scene_schema(int dim, const Registry& registry) {
                "output control",
                {{"interval",
                  schema::number({.doc = "simulated time between frames", .unit = "s", .gt = 0.0}),
-                 true}}),
+                 true},
+                {"checkpoint_interval",
+                 schema::number({.doc = "simulated time between checkpoints (default: 10 output "
+                                        "intervals)",
+                                 .unit = "s",
+                                 .gt = 0.0})}}),
            true},
           {"neighbours",
            schema::object(
@@ -396,6 +401,9 @@ std::unique_ptr<Scene<D>> build_scene(const Json& cfg, const Registry& registry)
   sc->dt_max = number_at(cfg, "/time/dt_max");
   sc->end_time = number_at(cfg, "/time/end");
   sc->output_interval = number_at(cfg, "/output/interval");
+  sc->checkpoint_interval = cfg["output"].contains("checkpoint_interval")
+                                ? number_at(cfg, "/output/checkpoint_interval")
+                                : 10.0 * sc->output_interval;
   sc->reorder_interval = cfg.at(Json::json_pointer("/neighbours/reorder_interval")).get<int>();
   for (int d = 0; d < D; ++d)
     if (!(sc->domain_hi[d] > sc->domain_lo[d]))

@@ -35,7 +35,7 @@ class Scene {
   double h = 0;         // smoothing length [m]
   V gravity = V::Zero();
   V domain_lo = V::Zero(), domain_hi = V::Zero();
-  double cfl = 0.2, dt_max = 1e-3, end_time = 0, output_interval = 1;
+  double cfl = 0.2, dt_max = 1e-3, end_time = 0, output_interval = 1, checkpoint_interval = 10;
   int reorder_interval = 25;
 
   std::vector<std::unique_ptr<ParticleSet<D>>> sets;

@@ -12,6 +12,7 @@
 #include <map>
 #include <sstream>
 
+#include "engine/checkpoint.hpp"
 #include "engine/errors.hpp"
 #include "engine/output.hpp"
 #include "engine/reduce.hpp"
@@ -45,7 +46,8 @@ struct Simulation<D>::Output {
   SeriesWriter series;
   BackgroundWriter background;
   double last_frame_time = -1;
-  Output(const std::string& dir, const std::vector<std::string>& sets) : series(dir, sets) {}
+  Output(const std::string& dir, const std::vector<std::string>& sets, bool fresh)
+      : series(dir, sets, fresh) {}
 };
 
 template <int D>
@@ -165,6 +167,72 @@ void Simulation<D>::progress(double wall, bool final) {
 }
 
 template <int D>
+Json Simulation<D>::loop_state() const {
+  const Scene<D>& sc = *scene_;
+  Json bindings = Json::object();
+  for (const auto& [name, count] : st_.bindings)
+    bindings[name] = count;
+  Json modules = Json::object();
+  for (const auto& m : sc.modules)
+    modules[m->key()] = m->save_state();
+  Json series = Json::object();
+  if (out_)
+    for (std::size_t k = 0; k < sc.sets.size(); ++k)
+      series[sc.sets[k]->name()] = out_->series.entries(k);
+  return {{"format", kCheckpointFormat},
+          {"upm_version", UPM_VERSION},
+          {"dimension", D},
+          {"config", sc.config},
+          {"time", sc.time},
+          {"dt", sc.dt},
+          {"step", sc.step},
+          {"frame", st_.frame},
+          {"k_out", st_.k_out},
+          {"k_checkpoint", st_.k_checkpoint},
+          {"last_frame_time", out_ ? out_->last_frame_time : -1.0},
+          {"dt_lo", st_.dt_lo},
+          {"dt_hi", st_.dt_hi},
+          {"bindings", bindings},
+          {"start_budget", st_.start_budget},
+          {"wall_before", st_.wall_before},
+          {"series", series},
+          {"modules", modules}};
+}
+
+template <int D>
+void Simulation<D>::restore(const CheckpointData& data) {
+  Scene<D>& sc = *scene_;
+  const Json& m = data.meta;
+  apply_checkpoint<D>(data, sc);
+  sc.time = m.at("time").get<double>();
+  sc.dt = m.at("dt").get<double>();
+  sc.step = m.at("step").get<long long>();
+  st_.frame = m.at("frame").get<int>();
+  st_.k_out = m.at("k_out").get<long long>();
+  st_.k_checkpoint = m.at("k_checkpoint").get<long long>();
+  st_.last_frame_time = m.at("last_frame_time").get<double>();
+  st_.dt_lo = m.at("dt_lo").get<double>();
+  st_.dt_hi = m.at("dt_hi").get<double>();
+  for (const auto& [name, count] : m.at("bindings").items())
+    st_.bindings[name] = count;
+  st_.start_budget = m.at("start_budget");
+  st_.wall_before = m.at("wall_before").get<double>();
+  for (const auto& mod : sc.modules)
+    if (m.at("modules").contains(mod->key())) mod->load_state(m["modules"][mod->key()]);
+  restored_series_ = m.at("series");
+  first_evaluation_ = false;
+  resumed_ = true;
+}
+
+template <int D>
+void Simulation<D>::write_checkpoint() {
+  if (!out_) return;
+  out_->background.finish();  // the series entries are final for the frames so far
+  save_checkpoint<D>(checkpoint_path(opt_.out_dir, scene_->step), *scene_, loop_state());
+  prune_checkpoints(opt_.out_dir, 2);
+}
+
+template <int D>
 RunReport Simulation<D>::run() {
   Scene<D>& sc = *scene_;
   RunReport report;
@@ -177,7 +245,11 @@ RunReport Simulation<D>::run() {
     if (ec) throw IoError(opt_.out_dir, "cannot create the output directory: " + ec.message());
     write_text_atomic((fs::path(opt_.out_dir) / "resolved_config.json").string(),
                       sc.config.dump(2) + "\n");
-    out_ = std::make_unique<Output>(opt_.out_dir, names);
+    out_ = std::make_unique<Output>(opt_.out_dir, names, !resumed_);
+    if (resumed_)
+      for (std::size_t k = 0; k < names.size(); ++k)
+        out_->series.set_entries(k, restored_series_.at(names[k]), st_.frame);
+    out_->last_frame_time = st_.last_frame_time;
   }
   build_graph();
   if (opt_.log) {
@@ -187,22 +259,22 @@ RunReport Simulation<D>::run() {
     *opt_.log << "; h = " << sc.h << " m; integrator: " << LeapfrogKDK<D>::name << "\n[upm] graph:";
     for (const auto& e : graph_.edges())
       *opt_.log << "  " << e << ";";
-    *opt_.log << "\n" << std::flush;
+    *opt_.log << "\n";
+    if (resumed_) *opt_.log << "[upm] resumed at step " << sc.step << ", t = " << sc.time << " s\n";
+    *opt_.log << std::flush;
   }
 
-  std::map<std::string, long long> binding_counts;
-  double dt_lo = INFINITY, dt_hi = 0;
-  std::string status = "completed", error;
-  const Json start = [&] {
+  std::string status = "completed";
+  if (!resumed_) {
     sc.dt = 0;
     graph_.fire();  // the evaluation at t = 0: a_0 and the modules' initial rates
     first_evaluation_ = false;
-    return budget();
-  }();
-  if (after_step) after_step(sc);
-  write_frame(0);
-  int frame = 1;
-  long long k_out = 1;
+    st_.start_budget = budget();
+    if (after_step) after_step(sc);
+    write_frame(0);
+    st_.frame = 1;
+    write_checkpoint();
+  }
   const auto wall0 = Clock::now();
   try {
     while (sc.time < sc.end_time && (opt_.max_steps <= 0 || sc.step < opt_.max_steps)) {
@@ -211,30 +283,36 @@ RunReport Simulation<D>::run() {
         status = "interrupted";
         break;
       }
-      const double next_output = static_cast<double>(k_out) * sc.output_interval;
+      const double next_output = static_cast<double>(st_.k_out) * sc.output_interval;
       const double next_stop = std::min(next_output, sc.end_time);
       sc.dt = choose_dt(next_stop, binding_);
       const bool snapped = sc.dt == next_stop - sc.time;
       graph_.fire();
       ++sc.step;
       sc.time = snapped ? next_stop : sc.time + sc.dt;
-      ++binding_counts[binding_];
+      ++st_.bindings[binding_];
       if (after_step) after_step(sc);
-      dt_lo = std::min(dt_lo, sc.dt);
-      dt_hi = std::max(dt_hi, sc.dt);
+      st_.dt_lo = std::min(st_.dt_lo, sc.dt);
+      st_.dt_hi = std::max(st_.dt_hi, sc.dt);
       if (sc.time >= next_output) {
-        write_frame(frame++);
-        ++k_out;
+        write_frame(st_.frame++);
+        ++st_.k_out;
       } else if (sc.time >= sc.end_time) {
-        write_frame(frame++);
+        write_frame(st_.frame++);
+      }
+      if (sc.time >= static_cast<double>(st_.k_checkpoint) * sc.checkpoint_interval &&
+          sc.time < sc.end_time) {
+        st_.wall_before += seconds_since(wall0);  // counted once: restored on resume
+        write_checkpoint();
+        st_.wall_before -= seconds_since(wall0);
+        while (static_cast<double>(st_.k_checkpoint) * sc.checkpoint_interval <= sc.time)
+          ++st_.k_checkpoint;
       }
       progress(seconds_since(wall0), false);
     }
   } catch (RunError& e) {
     e.step = sc.step + 1;
     e.time = sc.time;
-    status = "failed";
-    error = e.what();
     if (out_) {
       try {
         out_->background.finish();
@@ -243,9 +321,13 @@ RunReport Simulation<D>::run() {
     }
     throw;
   }
-  const double wall = seconds_since(wall0);
-  if (out_ && out_->last_frame_time != sc.time) write_frame(frame++);
+  const double wall = st_.wall_before + seconds_since(wall0);
   progress(wall, true);
+  st_.wall_before = wall;
+  // At the end, also after a signal: a finished run can be extended, an interrupted one resumed.
+  // Taken before an interruption's extra frame, so a resumed series is the uninterrupted one.
+  write_checkpoint();
+  if (out_ && out_->last_frame_time != sc.time) write_frame(st_.frame++);
   if (out_) out_->background.finish();
 
   const Json end = budget();
@@ -253,7 +335,7 @@ RunReport Simulation<D>::run() {
   for (const auto& t : graph_.timings())
     nodes[t.name] = t.seconds;
   Json bindings = Json::object();
-  for (const auto& [name, count] : binding_counts)
+  for (const auto& [name, count] : st_.bindings)
     bindings[name] = count;
   std::size_t fluid = 0;
   Json per_set = Json::object();
@@ -279,19 +361,20 @@ RunReport Simulation<D>::run() {
        wall > 0 ? static_cast<double>(particles) * static_cast<double>(sc.step) / wall : 0.0},
       {"threads", tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)},
       {"node_seconds", nodes},
-      {"dt_s", {{"min", sc.step ? dt_lo : 0.0}, {"max", dt_hi}, {"binding_steps", bindings}}},
-      {"frames", frame},
+      {"dt_s",
+       {{"min", sc.step ? st_.dt_lo : 0.0}, {"max", st_.dt_hi}, {"binding_steps", bindings}}},
+      {"frames", st_.frame},
       {"units", D == 2 ? "per unit thickness: mass kg/m, energy J/m" : "mass kg, energy J"},
       {"budget",
-       {{"start", start},
+       {{"start", st_.start_budget},
         {"end", end},
-        {"dissipated", start["total"].get<double>() - end["total"].get<double>()}}},
+        {"dissipated",
+         st_.start_budget["total"].template get<double>() - end["total"].get<double>()}}},
   };
   Json modules = Json::object();
   for (const auto& m : sc.modules)
     modules[m->key()] = m->info();
   summary["modules"] = modules;
-  if (!error.empty()) summary["error"] = error;
   if (!opt_.out_dir.empty())
     write_text_atomic((fs::path(opt_.out_dir) / "summary.json").string(), summary.dump(2) + "\n");
   report.summary = summary;

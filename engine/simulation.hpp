@@ -3,11 +3,14 @@
 #pragma once
 
 #include <atomic>
+#include <cmath>
 #include <functional>
 #include <iosfwd>
+#include <map>
 #include <memory>
 #include <string>
 
+#include "engine/checkpoint.hpp"
 #include "engine/integrator.hpp"
 #include "engine/scene.hpp"
 #include "engine/step_graph.hpp"
@@ -33,6 +36,8 @@ class Simulation {
  public:
   Simulation(std::unique_ptr<Scene<D>> scene, RunOptions options);
   ~Simulation();
+  // Continues from a checkpoint: call before run().
+  void restore(const CheckpointData& data);
   // Runs to /time/end (or to a stop signal). Throws RunError (with step and time filled in) or
   // IoError; frames written before the failure stay a valid series.
   RunReport run();
@@ -49,6 +54,20 @@ class Simulation {
   schema::Json budget() const;
   void write_frame(int index);
   void progress(double wall, bool final);
+
+  schema::Json loop_state() const;
+  void write_checkpoint();
+
+  // The time loop's state (carried by checkpoints).
+  struct LoopState {
+    int frame = 0;
+    long long k_out = 1, k_checkpoint = 1;
+    double last_frame_time = -1, dt_lo = INFINITY, dt_hi = 0, wall_before = 0;
+    std::map<std::string, long long> bindings;
+    schema::Json start_budget;
+  } st_;
+  bool resumed_ = false;
+  schema::Json restored_series_;
 
   std::unique_ptr<Scene<D>> scene_;
   RunOptions opt_;

@@ -35,3 +35,6 @@ target_link_libraries(test_sph_validation PRIVATE upm_modules upm_engine GTest::
 target_compile_definitions(test_sph_validation PRIVATE ${UPM_TEST_DEFINES})
 gtest_discover_tests(test_sph_validation PROPERTIES LABELS "validation" TIMEOUT 1800
                      DISCOVERY_TIMEOUT 60)
+
+upm_test(test_checkpoint test_checkpoint.cpp)
+add_dependencies(test_checkpoint upm-engine)

@@ -408,6 +408,23 @@ Json WcSph<D>::info() const {
                                                                    : "fourtakas"}};
 }
 
+template <int D>
+Json WcSph<D>::save_state() const {
+  return {{"c0", c0_},       {"B", B_},           {"H", H_},        {"v_expected", v_expected_},
+          {"c_max", c_max_}, {"mu_max", mu_max_}, {"a_max", a_max_}};
+}
+
+template <int D>
+void WcSph<D>::load_state(const Json& s) {
+  c0_ = s.at("c0").get<double>();
+  B_ = s.at("B").get<double>();
+  H_ = s.at("H").get<double>();
+  v_expected_ = s.at("v_expected").get<double>();
+  c_max_ = s.at("c_max").get<double>();
+  mu_max_ = s.at("mu_max").get<double>();
+  a_max_ = s.at("a_max").get<double>();
+}
+
 template class WcSph<2>;
 template class WcSph<3>;
 

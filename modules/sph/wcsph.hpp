@@ -73,6 +73,8 @@ class WcSph final : public Module<D> {
   void dt_limits(std::vector<DtLimit>& out) const override;
   double stored_energy(const Scene<D>& sc) const override;
   schema::Json info() const override;
+  schema::Json save_state() const override;
+  void load_state(const schema::Json& state) override;
 
   double c0() const { return c0_; }
   double rho0() const { return rho0_; }

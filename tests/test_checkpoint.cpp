@@ -1,0 +1,140 @@
+// Checkpoints and --resume: a run killed at an arbitrary moment and resumed ends bit for bit where
+// an uninterrupted run ends; a finished run can be extended; bad checkpoints are clear errors.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <thread>
+
+#include "engine/checkpoint.hpp"
+#include "test_support.hpp"
+
+namespace upm::test {
+namespace {
+
+using schema::Json;
+
+const std::string kDamBreak = std::string(UPM_CONFIG_DIR) + "/dam_break.json";
+const std::string kBallistic = std::string(UPM_CONFIG_DIR) + "/ballistic.json";
+const std::string kSmall = "--set /spacing=0.0028575 --set /output/checkpoint_interval=0.02";
+
+std::vector<fs::path> files_of(const fs::path& dir) {
+  std::vector<fs::path> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file() && e.path().extension() == ".vtu") out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Every frame of `b` equals the frame of the same name in `a`, byte for byte.
+void expect_same_frames(const fs::path& a, const fs::path& b) {
+  const auto fa = files_of(a), fb = files_of(b);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (std::size_t k = 0; k < fa.size(); ++k) {
+    ASSERT_EQ(fs::relative(fa[k], a), fs::relative(fb[k], b));
+    ASSERT_EQ(read_file(fa[k]), read_file(fb[k])) << fa[k];
+  }
+  EXPECT_EQ(read_file(a / "fluid.pvd"), read_file(b / "fluid.pvd"));
+}
+
+// Starts the engine in the background and kills it with `sig` once `ready` holds.
+void run_and_kill(const std::string& args, int sig, const std::function<bool()>& ready) {
+  const std::string cmd = std::string(UPM_ENGINE_EXE) + " " + args + " > /dev/null 2>&1 & echo $!";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  long pid = 0;
+  ASSERT_EQ(std::fscanf(p, "%ld", &pid), 1);
+  ::pclose(p);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!ready() && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ::kill(static_cast<pid_t>(pid), sig);
+  while (::kill(static_cast<pid_t>(pid), 0) == 0)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+}
+
+std::size_t checkpoint_count(const fs::path& dir) {
+  std::size_t n = 0;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir / "checkpoints", ec))
+    n += e.path().extension() == ".bin";
+  return n;
+}
+
+TEST(Checkpoint, ResumeAfterSigkillMatchesAnUninterruptedRun) {
+  TempDir tmp;
+  const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
+  ASSERT_EQ(run_engine("--config " + kDamBreak + " " + kSmall + " --out " + full.string()).code, 0);
+  // Kill somewhere after the second checkpoint, mid-step.
+  run_and_kill("--config " + kDamBreak + " " + kSmall + " --out " + part.string(), SIGKILL,
+               [&] { return checkpoint_count(part) >= 2; });
+  ASSERT_FALSE(fs::exists(part / "summary.json"));  // it really died before the end
+  const auto r = run_engine("--resume " + part.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("resumed at step"), std::string::npos);
+  expect_same_frames(full, part);
+  const Json a = Json::parse(read_file(full / "summary.json"));
+  const Json b = Json::parse(read_file(part / "summary.json"));
+  EXPECT_EQ(a["steps"], b["steps"]);
+  EXPECT_EQ(a["budget"]["end"], b["budget"]["end"]);
+  EXPECT_LE(checkpoint_count(part), 2u);  // the last two are kept
+}
+
+TEST(Checkpoint, SigtermWritesACheckpointToResumeFrom) {
+  TempDir tmp;
+  const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
+  ASSERT_EQ(run_engine("--config " + kDamBreak + " " + kSmall + " --out " + full.string()).code, 0);
+  run_and_kill("--config " + kDamBreak + " " + kSmall + " --out " + part.string(), SIGTERM, [&] {
+    return checkpoint_count(part) >= 1 && fs::exists(part / "fluid" / "fluid_000003.vtu");
+  });
+  const Json s = Json::parse(read_file(part / "summary.json"));
+  ASSERT_EQ(s["status"], "interrupted");
+  ASSERT_EQ(run_engine("--resume " + part.string()).code, 0);
+  expect_same_frames(full, part);
+}
+
+TEST(Checkpoint, FinishedRunCanBeExtended) {
+  TempDir tmp;
+  const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
+  ASSERT_EQ(run_engine("--config " + kBallistic + " --out " + full.string()).code, 0);
+  ASSERT_EQ(
+      run_engine("--config " + kBallistic + " --set /time/end=0.5 --out " + part.string()).code, 0);
+  const auto r = run_engine("--resume " + part.string() + " --set /time/end=1.0");
+  ASSERT_EQ(r.code, 0) << r.output;
+  expect_same_frames(full, part);
+  const Json resolved = Json::parse(read_file(part / "resolved_config.json"));
+  EXPECT_EQ(resolved["time"]["end"], 1.0);
+}
+
+TEST(Checkpoint, BadCheckpointsAreClearErrors) {
+  TempDir tmp;
+  const fs::path run = tmp.path() / "run";
+  auto r = run_engine("--resume " + tmp.str("nothing_here"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("no checkpoint"), std::string::npos) << r.output;
+
+  ASSERT_EQ(run_engine("--config " + kBallistic + " --out " + run.string()).code, 0);
+  r = run_engine("--resume " + run.string() + " --set /spacing=0.1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("may change only"), std::string::npos) << r.output;
+  EXPECT_EQ(run_engine("--resume " + run.string() + " --config " + kBallistic).code, 2);
+
+  const std::string latest = latest_checkpoint(run.string());
+  std::string bytes = read_file(latest);
+  bytes[bytes.size() / 2] ^= 0x5a;  // a flipped bit
+  write_file(latest, bytes);
+  r = run_engine("--resume " + run.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("corrupt"), std::string::npos) << r.output;
+
+  write_file(latest, bytes.substr(0, 20));  // truncated
+  EXPECT_EQ(run_engine("--resume " + run.string()).code, 2);
+  write_file(latest, "{\"not\": \"a checkpoint\"}");
+  r = run_engine("--resume " + run.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("not a UPM checkpoint"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace upm::test
