@@ -120,26 +120,37 @@ long lattice_count(double length, double dx) {
                                                    : static_cast<long>(std::floor(n));
 }
 
-// Lattice sites of one block.
+// The lattice of a box given at `bp` (min, max): its corners and the number of sites per axis.
+// Refuses an inverted box, and with `need_one` a box thinner than one spacing.
 template <int D>
-void block_sites(const Json& cfg, const std::string& bp, double dx, std::vector<Vec<D>>& x,
-                 std::vector<Vec<D>>& v) {
-  const Vec<D> lo = vec_at<D>(cfg, bp + "/min"), hi = vec_at<D>(cfg, bp + "/max");
-  const Vec<D> vel = cfg.at(Json::json_pointer(bp)).contains("velocity")
-                         ? vec_at<D>(cfg, bp + "/velocity")
-                         : Vec<D>::Zero();
+std::array<long, D> box_lattice(const Json& cfg, const std::string& bp, double dx, bool need_one,
+                                Vec<D>& lo, Vec<D>& hi) {
+  lo = vec_at<D>(cfg, bp + "/min");
+  hi = vec_at<D>(cfg, bp + "/max");
   std::array<long, D> n;
-  long total = 1;
   for (int d = 0; d < D; ++d) {
     if (!(hi[d] > lo[d]))
       throw ConfigError(bp + "/max/" + std::to_string(d),
                         "must be greater than min (" + num(lo[d]) + ")");
     n[d] = lattice_count(hi[d] - lo[d], dx);
-    if (n[d] < 1)
+    if (need_one && n[d] < 1)
       throw ConfigError(bp + "/max/" + std::to_string(d),
                         "thinner than one spacing (" + num(dx) + " m)");
-    total *= n[d];
   }
+  return n;
+}
+
+// Lattice sites of one block.
+template <int D>
+void block_sites(const Json& cfg, const std::string& bp, double dx, std::vector<Vec<D>>& x,
+                 std::vector<Vec<D>>& v) {
+  Vec<D> lo, hi;
+  const std::array<long, D> n = box_lattice<D>(cfg, bp, dx, true, lo, hi);
+  const Vec<D> vel = cfg.at(Json::json_pointer(bp)).contains("velocity")
+                         ? vec_at<D>(cfg, bp + "/velocity")
+                         : Vec<D>::Zero();
+  long total = 1;
+  for (int d = 0; d < D; ++d) total *= n[d];
   if (total > 200'000'000)
     throw ConfigError(bp, "holds " + std::to_string(total) + " particles; raise /spacing");
   for (long k = 0; k < total; ++k) {
@@ -158,15 +169,12 @@ void block_sites(const Json& cfg, const std::string& bp, double dx, std::vector<
 template <int D>
 void tank_sites(const Json& cfg, const std::string& tp, double dx, int layers,
                 std::vector<Vec<D>>& x) {
-  const Vec<D> lo = vec_at<D>(cfg, tp + "/min"), hi = vec_at<D>(cfg, tp + "/max");
+  Vec<D> lo, hi;
+  const std::array<long, D> n = box_lattice<D>(cfg, tp, dx, false, lo, hi);
   const bool open_top = cfg.at(Json::json_pointer(tp + "/open_top")).get<bool>();
-  std::array<long, D> n, count;
+  std::array<long, D> count;
   long total = 1;
   for (int d = 0; d < D; ++d) {
-    if (!(hi[d] > lo[d]))
-      throw ConfigError(tp + "/max/" + std::to_string(d),
-                        "must be greater than min (" + num(lo[d]) + ")");
-    n[d] = lattice_count(hi[d] - lo[d], dx);
     count[d] = n[d] + 2 * layers;
     total *= count[d];
   }
