@@ -3,6 +3,8 @@
 //   drift stage (first graph node):  v_{n+1/2} = v_n + dt/2 a_n ;  x_{n+1} = x_n + dt v_{n+1/2}
 //                                    q_{n+1}* = q_n + dt r_n     (integrated scalars, e.g. density)
 //   forces at x_{n+1}, v_{n+1/2}, q_{n+1}*  (the module nodes)
+//   (angular velocities, where a module registers them, are kicked like v with the module's
+//   angular acceleration)
 //   kick stage (the join):           a_{n+1} = g + sum of the modules' accumulators
 //                                    v_{n+1} = v_{n+1/2} + dt/2 a_{n+1}
 //                                    q_{n+1} = q_n + dt/2 (r_n + r_{n+1})
@@ -36,12 +38,16 @@ class LeapfrogKDK {
       auto& v = s.velocity();
       const auto& a = s.acceleration();
       const bool moving = s.moving();
+      auto* w = s.angular_velocity;
+      const auto* alpha = s.angular_acceleration;
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
         if (moving)
           for (std::size_t i = r.begin(); i != r.end(); ++i) {
             v[i] += 0.5 * dt * a[i];
             x[i] += dt * v[i];
           }
+        if (moving && w)
+          for (std::size_t i = r.begin(); i != r.end(); ++i) (*w)[i] += 0.5 * dt * (*alpha)[i];
         for (const auto& q : s.integrated) {
           auto& val = *q.value;
           const auto& rate = *q.rate;
@@ -74,6 +80,9 @@ class LeapfrogKDK {
               a[i] += (*src)[i];
           for (std::size_t i = r.begin(); i != r.end(); ++i)
             v[i] += 0.5 * dt * a[i];
+          if (s.angular_velocity)
+            for (std::size_t i = r.begin(); i != r.end(); ++i)
+              (*s.angular_velocity)[i] += 0.5 * dt * (*s.angular_acceleration)[i];
         }
         if (first) return;
         for (std::size_t f = 0; f < s.integrated.size(); ++f) {

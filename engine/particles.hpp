@@ -148,6 +148,13 @@ class ParticleSet {
     std::vector<double>* rate_prev;
   };
   std::vector<Integrated> integrated;
+  // Angular velocity and its rate (torque / inertia), kicked like the velocity by the integrator.
+  std::vector<Rot<D>>* angular_velocity = nullptr;
+  std::vector<Rot<D>>* angular_acceleration = nullptr;
+  void add_rotation() {
+    angular_velocity = &add<Rot<D>>("angular_velocity", true);
+    angular_acceleration = &add<Rot<D>>("angular_acceleration", false);
+  }
   void add_integrated(const std::string& value, const std::string& rate) {
     integrated.push_back({&add<double>(value, true), &add<double>(rate, false),
                           &add<double>(rate + "_prev", false)});

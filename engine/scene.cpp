@@ -340,8 +340,8 @@ Json scene_schema(int dim, const Registry& registry) {
                  true},
                 {"cfl", schema::number({.doc = "factor on every module's time-step limit",
                                         .def = 0.2,
-                                        .max = 1.0,
-                                        .gt = 0.0})},
+                                        .gt = 0.0,
+                                        .max = 1.0})},
                 {"dt_max",
                  schema::number(
                      {.doc = "largest time step", .unit = "s", .def = 1e-3, .gt = 0.0})}}),

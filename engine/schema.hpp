@@ -21,8 +21,8 @@ struct Number {
   std::string unit = {};  // "" for dimensionless
   std::optional<double> def = std::nullopt;
   std::optional<double> min = std::nullopt;  // inclusive
-  std::optional<double> max = std::nullopt;  // inclusive
   std::optional<double> gt = std::nullopt;   // exclusive minimum
+  std::optional<double> max = std::nullopt;  // inclusive
   std::optional<double> lt = std::nullopt;   // exclusive maximum
 };
 Json number(const Number& n);

@@ -1,5 +1,6 @@
 #include "modules/registry.hpp"
 
+#include "modules/dem/hertz_mindlin.hpp"
 #include "modules/sph/wcsph.hpp"
 
 namespace upm::modules {
@@ -7,6 +8,8 @@ namespace upm::modules {
 // Every module, once. The key is also the config path: /modules/sph/wcsph enables sph::WcSph.
 const Registry& registry() {
   static const Registry r = {
+      make_module_info<dem::HertzMindlin>(
+          "dem/hertz_mindlin", "Hertz-Mindlin DEM contacts with friction, rotation and walls"),
       make_module_info<sph::WcSph>("sph/wcsph",
                                    "weakly-compressible SPH water with Adami walls (Eq. 1-4)"),
   };

@@ -77,8 +77,8 @@ Json WcSph<D>::parameters(int) {
         schema::number({.doc = "compression rho/rho0 - 1 above which the run is stopped as "
                                "unstable; expansion is floored at rho0 (1 - limit)",
                         .def = 0.3,
-                        .max = 1.0,
-                        .gt = 0.0})}});
+                        .gt = 0.0,
+                        .max = 1.0})}});
 }
 
 template <int D>

@@ -1,0 +1,541 @@
+#include "modules/dem/hertz_mindlin.hpp"
+
+#include <oneapi/tbb/parallel_for.h>
+
+#include <Eigen/Geometry>
+
+#include <atomic>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+#include "engine/errors.hpp"
+#include "engine/reduce.hpp"
+#include "engine/scene.hpp"
+
+namespace upm::dem {
+
+using schema::Json;
+
+namespace {
+
+constexpr const char* kPtr = "/modules/dem/hertz_mindlin";
+const double kSqrt56 = std::sqrt(5.0 / 6.0);
+
+// The dimensionless clipped Hertz law with Tsuji damping: x'' = -max(0, x^1.5 + sqrt(5) b x^0.25 x'),
+// x(0) = 0, x'(0) = 1 (b = |beta|). Returns the rebound speed.
+double clipped_rebound(double b) {
+  auto acc = [b](double x, double v) {
+    const double xp = std::max(x, 0.0);
+    return -std::max(0.0, xp * std::sqrt(xp) + std::sqrt(5.0) * b * std::sqrt(std::sqrt(xp)) * v);
+  };
+  double x = 0, v = 1;
+  const double h = 2e-4;
+  for (int k = 0; k < 10'000'000; ++k) {
+    const double k1x = v, k1v = acc(x, v);
+    const double k2x = v + 0.5 * h * k1v, k2v = acc(x + 0.5 * h * k1x, v + 0.5 * h * k1v);
+    const double k3x = v + 0.5 * h * k2v, k3v = acc(x + 0.5 * h * k2x, v + 0.5 * h * k2v);
+    const double k4x = v + h * k3v, k4v = acc(x + h * k3x, v + h * k3v);
+    const double xn = x + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x);
+    const double vn = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    if (xn <= 0 && k > 0) {
+      const double w = x / (x - xn);  // linear interpolation to x = 0
+      return -(v + w * (vn - v));
+    }
+    x = xn;
+    v = vn;
+  }
+  return 0.0;
+}
+
+}  // namespace
+
+double restitution_for_beta(double beta) { return clipped_rebound(std::abs(beta)); }
+
+double beta_for_restitution(double e) {
+  if (e >= 1.0) return 0.0;
+  double lo = 0, hi = 1;
+  while (clipped_rebound(hi) > e) hi *= 2;
+  for (int it = 0; it < 60; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (clipped_rebound(mid) > e ? lo : hi) = mid;
+  }
+  return -0.5 * (lo + hi);
+}
+
+template <int D>
+Json HertzMindlin<D>::parameters(int) {
+  using schema::Property;
+  std::vector<Property> mats;
+  Json material = schema::object(
+      "elastic properties of a particle set (G = E / (2 (1 + nu)) is derived)",
+      {{"youngs_modulus", schema::number({.doc = "Young's modulus E", .unit = "Pa", .gt = 0.0}),
+        true},
+       {"poisson", schema::number({.doc = "Poisson's ratio", .min = 0.0, .lt = 0.5}), true},
+       {"mass", schema::string("particle mass: the cell's rho dx^D (a body of particles keeps its "
+                               "true mass) or, in 3D, the sphere's rho (pi/6) dx^3",
+                               "cell", {"cell", "sphere"})}});
+  for (const auto& s : set_names())
+    if (s.kind == SetKind::Solid) mats.push_back({s.name, material});
+  mats.push_back(
+      {"walls",
+       schema::object("the analytic walls (the tanks and polylines of /sets/walls)",
+                      {{"rigid", schema::boolean("infinitely stiff walls", true)},
+                       {"youngs_modulus",
+                        schema::number({.doc = "Young's modulus E (when not rigid)", .unit = "Pa",
+                                        .gt = 0.0})},
+                       {"poisson", schema::number({.doc = "Poisson's ratio (when not rigid)",
+                                                   .min = 0.0,
+                                                   .lt = 0.5})}})});
+  std::vector<std::string> names;
+  for (const auto& s : set_names())
+    if (s.kind != SetKind::Fluid) names.push_back(s.name);
+  Json pair_names = schema::string("a solid set or walls", std::nullopt, names);
+  Json pair = pair_names;
+  Json interaction = schema::object(
+      "contact properties of one pair of materials",
+      {{"sets", Json{{"type", "array"}, {"items", pair}, {"minItems", 2}, {"maxItems", 2},
+                     {"description", "the two materials, e.g. [\"slide\", \"walls\"]"}},
+        true},
+       {"friction", schema::number({.doc = "Coulomb friction coefficient mu", .min = 0.0}), true},
+       {"restitution",
+        schema::number({.doc = "normal coefficient of restitution e", .gt = 0.0, .max = 1.0}),
+        true}});
+  return schema::object(
+      "Hertz-Mindlin DEM contacts with friction and rotation",
+      {{"materials", schema::object("materials by particle set", mats), true},
+       {"interactions", schema::array(interaction, "one entry per pair of materials in contact", 1),
+        true},
+       {"max_overlap", schema::number({.doc = "largest overlap, as a fraction of the radius, "
+                                              "before the run is stopped",
+                                       .def = 0.1,
+                                       .gt = 0.0,
+                                       .max = 1.0})}});
+}
+
+template <int D>
+HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
+  dx_ = scene["spacing"].get<double>();
+  radius_ = 0.5 * dx_;
+  thickness_ = D == 2 ? dx_ : 1.0;
+  max_overlap_ = p["max_overlap"].get<double>();
+  for (const auto& s : set_names())
+    if (s.kind == SetKind::Solid && scene["sets"].contains(s.name)) {
+      if (!p["materials"].contains(s.name))
+        throw ConfigError(std::string(kPtr) + "/materials/" + s.name,
+                          std::string("set '") + s.name + "' needs a material");
+      solid_names_.push_back(s.name);
+    }
+  if (solid_names_.empty())
+    throw ConfigError(kPtr, "no solid particle set (slide, box, grains) for the DEM");
+  // Materials: the solid sets in order, then the walls.
+  std::vector<Material> mats;
+  for (const auto& name : solid_names_) {
+    const Json& m = p["materials"][name];
+    Material mat{m["youngs_modulus"].get<double>(), m["poisson"].get<double>(), 0, false};
+    mat.G = mat.E / (2 * (1 + mat.nu));
+    if (D == 2 && m["mass"] == "sphere")
+      throw ConfigError(std::string(kPtr) + "/materials/" + name + "/mass",
+                        "\"sphere\" masses are 3D only; a 2D particle is its dx x dx cell");
+    mats.push_back(mat);
+  }
+  Material wall{0, 0, 0, true};
+  if (p["materials"].contains("walls")) {
+    const Json& w = p["materials"]["walls"];
+    wall.rigid = w.value("rigid", true);
+    if (!wall.rigid) {
+      if (!w.contains("youngs_modulus") || !w.contains("poisson"))
+        throw ConfigError(std::string(kPtr) + "/materials/walls",
+                          "non-rigid walls need youngs_modulus and poisson");
+      wall.E = w["youngs_modulus"].get<double>();
+      wall.nu = w["poisson"].get<double>();
+      wall.G = wall.E / (2 * (1 + wall.nu));
+    }
+  }
+  mats.push_back(wall);
+  n_mat_ = mats.size();
+  laws_.assign(n_mat_ * n_mat_, PairLaw{});
+  std::vector<bool> given(n_mat_ * n_mat_, false);
+  auto index_of = [&](const std::string& name, const std::string& ptr) -> std::size_t {
+    if (name == "walls") return n_mat_ - 1;
+    for (std::size_t k = 0; k < solid_names_.size(); ++k)
+      if (solid_names_[k] == name) return k;
+    throw ConfigError(ptr, "'" + name + "' is not a solid set of this scene");
+  };
+  for (std::size_t k = 0; k < p["interactions"].size(); ++k) {
+    const std::string ptr = std::string(kPtr) + "/interactions/" + std::to_string(k);
+    const Json& it = p["interactions"][k];
+    const std::size_t a = index_of(it["sets"][0], ptr + "/sets/0");
+    const std::size_t b = index_of(it["sets"][1], ptr + "/sets/1");
+    if (a == n_mat_ - 1 && b == n_mat_ - 1) throw ConfigError(ptr + "/sets", "walls with walls");
+    const Material &ma = mats[a], &mb = mats[b];
+    PairLaw law;
+    law.E_star = 1.0 / ((ma.rigid ? 0 : (1 - ma.nu * ma.nu) / ma.E) +
+                        (mb.rigid ? 0 : (1 - mb.nu * mb.nu) / mb.E));
+    law.G_star = 1.0 / ((ma.rigid ? 0 : (2 - ma.nu) / ma.G) + (mb.rigid ? 0 : (2 - mb.nu) / mb.G));
+    law.friction = it["friction"].get<double>();
+    law.restitution = it["restitution"].get<double>();
+    law.beta = beta_for_restitution(law.restitution);
+    laws_[a * n_mat_ + b] = laws_[b * n_mat_ + a] = law;
+    given[a * n_mat_ + b] = given[b * n_mat_ + a] = true;
+  }
+  const bool walls = scene["sets"].contains("walls");
+  for (std::size_t a = 0; a < n_mat_; ++a)
+    for (std::size_t b = a; b < n_mat_; ++b) {
+      if (a == n_mat_ - 1 || (b == n_mat_ - 1 && !walls)) continue;
+      if (!given[a * n_mat_ + b])
+        throw ConfigError(std::string(kPtr) + "/interactions",
+                          "no entry for the pair [" + solid_names_[a] + ", " +
+                              (b == n_mat_ - 1 ? std::string("walls") : solid_names_[b]) + "]");
+    }
+
+  // Analytic walls from the geometry of /sets/walls.
+  if (!walls) return;
+  const Json& w = scene["sets"]["walls"];
+  int object = 0;
+  auto add_polyline = [&](std::vector<Vec<2>> pts, bool closed) {
+    const int first_vertex = static_cast<int>(vertices_.size());
+    const int first_segment = static_cast<int>(segments_.size());
+    const int nv = static_cast<int>(pts.size());
+    const int ns = closed ? nv : nv - 1;
+    for (int k = 0; k < ns; ++k)
+      segments_.push_back({pts[k], pts[(k + 1) % nv], object, first_segment + k});
+    for (int k = 0; k < nv; ++k) {
+      vertices_.push_back(pts[k]);
+      int before = k - 1, after = k;
+      if (closed && before < 0) before = ns - 1;
+      if (after >= ns) after = -1;
+      vertex_segments_.push_back({before < 0 ? -1 : first_segment + before,
+                                  after < 0 ? -1 : first_segment + after});
+    }
+    (void)first_vertex;
+    ++object;
+  };
+  for (const auto& t : w["tanks"]) {
+    Vec<D> lo, hi;
+    for (int d = 0; d < D; ++d) lo[d] = t["min"][d].get<double>(), hi[d] = t["max"][d].get<double>();
+    const bool open = t["open_top"].get<bool>();
+    if constexpr (D == 2) {
+      std::vector<Vec<2>> pts = {{lo.x(), hi.y()}, {lo.x(), lo.y()}, {hi.x(), lo.y()},
+                                 {hi.x(), hi.y()}};
+      add_polyline(pts, !open);
+    } else {
+      int index = 0;
+      for (int axis = 0; axis < 3; ++axis)
+        for (int side = 0; side < 2; ++side) {
+          if (axis == 2 && side == 1 && open) continue;
+          faces_.push_back({axis, side == 0 ? lo[axis] : hi[axis], lo, hi, object, index++});
+        }
+      ++object;
+    }
+  }
+  if constexpr (D == 2)
+    for (const auto& pl : w["polylines"]) {
+      std::vector<Vec<2>> pts;
+      for (const auto& q : pl["points"]) pts.emplace_back(q[0].get<double>(), q[1].get<double>());
+      add_polyline(pts, false);
+    }
+}
+
+template <int D>
+void HertzMindlin<D>::setup(Scene<D>& sc) {
+  for (std::size_t k = 0; k < solid_names_.size(); ++k) {
+    ParticleSet<D>* s = sc.find(solid_names_[k]);
+    SolidSet ss;
+    ss.set = s;
+    ss.scene_index = sc.index_of(*s);
+    ss.material = {};
+    const Json& m = params_["materials"][solid_names_[k]];
+    ss.material.E = m["youngs_modulus"].get<double>();
+    ss.material.nu = m["poisson"].get<double>();
+    ss.material.G = ss.material.E / (2 * (1 + ss.material.nu));
+    ss.acc = &s->template add<V>("dem_acceleration", false);
+    s->acceleration_sources.push_back(ss.acc);
+    s->add_rotation();
+    ss.contacts = &s->template add<ContactList<D>>("contacts", false);
+    ss.mass_factor = thickness_;
+    if (D == 3 && m["mass"] == "sphere")
+      for (std::size_t i = 0; i < s->size(); ++i)
+        s->mass()[i] *= std::numbers::pi / 6.0;
+    // Rayleigh time with the particle's effective density (its contact mass over the sphere).
+    double rho_eff = 0;
+    for (std::size_t i = 0; i < s->size(); ++i)
+      rho_eff = std::max(rho_eff, s->mass()[i] * ss.mass_factor /
+                                      (4.0 / 3.0 * std::numbers::pi * std::pow(radius_, 3)));
+    ss.t_rayleigh = std::numbers::pi * radius_ * std::sqrt(rho_eff / ss.material.G) /
+                    (0.1631 * ss.material.nu + 0.8766);
+    solids_.push_back(std::move(ss));
+  }
+}
+
+template <int D>
+std::vector<std::string> HertzMindlin<D>::writes() const {
+  std::vector<std::string> w;
+  for (const auto& n : solid_names_) {
+    w.push_back(n + "/dem_acceleration");
+    w.push_back(n + "/angular_acceleration");
+    w.push_back(n + "/contacts");
+  }
+  return w;
+}
+
+template <int D>
+void HertzMindlin<D>::compute(Scene<D>& sc) {
+  const double dt = sc.dt;
+  const double r = radius_;
+  const double inertia_factor = 0.4 * r * r;  // I = (2/5) m r^2
+  std::atomic<long long> contacts{0};
+  std::atomic<bool> overlap{false};
+
+  for (std::size_t a = 0; a < solids_.size(); ++a) {
+    SolidSet& A = solids_[a];
+    ParticleSet<D>& sa = *A.set;
+    const std::size_t n = sa.size();
+    const auto& x = sa.position();
+    const auto& v = sa.velocity();
+    const auto& w = *sa.angular_velocity;
+    const auto& m = sa.mass();
+    auto& acc = *A.acc;
+    auto& alpha = *sa.angular_acceleration;
+    const auto& old = *A.contacts;
+    A.next.resize(n);
+    A.elastic.resize(n);
+    const std::size_t wall_mat = n_mat_ - 1;
+
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& rg) {
+      long long local_contacts = 0;
+      for (std::size_t i = rg.begin(); i != rg.end(); ++i) {
+        const double mi = m[i] * A.mass_factor;  // the 3D contact law's mass
+        V force = V::Zero();
+        R torque = R::Zero();
+        double elastic = 0;
+        ContactList<D>& out = A.next[i];
+        out.count = 0;
+        const ContactList<D>& prev = old[i];
+
+        // One contact: n points from the partner to i, vc is i's contact-point velocity
+        // relative to the partner's.
+        auto contact = [&](std::int64_t key, const V& nrm, double delta, const V& vc,
+                           double m_star, double r_star, const PairLaw& law, double share) {
+          const double sqrt_rd = std::sqrt(r_star * delta);
+          const double kn = 4.0 / 3.0 * law.E_star * sqrt_rd;
+          const double sn = 2.0 * law.E_star * sqrt_rd, st = 8.0 * law.G_star * sqrt_rd;
+          const double gn = -2.0 * kSqrt56 * law.beta * std::sqrt(sn * m_star);
+          const double gt = -2.0 * kSqrt56 * law.beta * std::sqrt(st * m_star);
+          const double vn = vc.dot(nrm);
+          const double fn = std::max(0.0, kn * delta - gn * vn);
+          const V vt = vc - vn * nrm;
+          V xi = V::Zero();
+          for (int c = 0; c < prev.count; ++c)
+            if (prev.key[c] == key) {
+              xi = prev.xi[c];
+              const double len = xi.norm();
+              xi -= xi.dot(nrm) * nrm;  // rotate into the current tangent plane
+              const double len2 = xi.norm();
+              if (len2 > 0) xi *= len / len2;
+              break;
+            }
+          xi += vt * dt;
+          V ft = -st * xi - gt * vt;
+          const double limit = law.friction * fn;
+          const double ftn = ft.norm();
+          if (ftn > limit) {  // Coulomb: slide, and keep the spring at the sliding force
+            ft *= ftn > 0 ? limit / ftn : 0.0;
+            xi = st > 0 ? V(-(ft + gt * vt) / st) : V::Zero();
+          }
+          if (out.count < ContactList<D>::kCapacity) {
+            out.key[out.count] = key;
+            out.xi[out.count] = xi;
+            ++out.count;
+          }
+          force += fn * nrm + ft;
+          if constexpr (D == 2)
+            torque[0] += -r * (nrm.x() * ft.y() - nrm.y() * ft.x());
+          else
+            torque += -r * nrm.cross(ft);
+          elastic += share * (0.4 * kn * delta * delta + 0.5 * st * xi.squaredNorm());
+          if (delta > max_overlap_ * r) overlap.store(true, std::memory_order_relaxed);
+          ++local_contacts;
+        };
+        auto spin_cross_n = [](const R& om, const V& nrm) -> V {  // omega x n
+          if constexpr (D == 2)
+            return V(-om[0] * nrm.y(), om[0] * nrm.x());
+          else
+            return om.cross(nrm);
+        };
+
+        // Particle-particle contacts, every solid set.
+        for (std::size_t b = 0; b < solids_.size(); ++b) {
+          const SolidSet& B = solids_[b];
+          const ParticleSet<D>& sb = *B.set;
+          const auto& xb = sb.position();
+          const auto& vb = sb.velocity();
+          const auto& wb = *sb.angular_velocity;
+          const auto& mb = sb.mass();
+          const auto& idb = sb.id();
+          const PairLaw& lw = law(a, b);
+          sc.grid.for_each_neighbour(
+              x[i], sc.binned[B.scene_index], xb, 2 * r, [&](Index j, const V& d, double r2) {
+                if (a == b && j == i) return;
+                const double dist = std::sqrt(r2);
+                if (dist == 0) return;
+                const V nrm = d / dist;
+                const V vc = v[i] - vb[j] - r * spin_cross_n(w[i] + wb[j], nrm);
+                const double mj = mb[j] * B.mass_factor;
+                const std::int64_t key =
+                    (static_cast<std::int64_t>(B.scene_index) << 40) | idb[j];
+                contact(key, nrm, 2 * r - dist, vc, mi * mj / (mi + mj), 0.5 * r, lw, 0.5);
+              });
+        }
+
+        // Walls.
+        const PairLaw& lw = law(a, wall_mat);
+        if constexpr (D == 2) {
+          std::array<int, 8> touched{};
+          int ntouched = 0;
+          for (const auto& s : segments_) {
+            const Vec<2> ab = s.b - s.a;
+            const double t = (x[i] - s.a).dot(ab) / ab.squaredNorm();
+            if (t <= 0 || t >= 1) continue;
+            const Vec<2> d = x[i] - (s.a + t * ab);
+            const double dist = d.norm();
+            if (dist >= r || dist == 0) continue;
+            if (ntouched < 8) touched[ntouched++] = s.index;
+            const Vec<2> nrm = d / dist;
+            contact(-1 - 2 * static_cast<std::int64_t>(s.index), nrm, r - dist,
+                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0);
+          }
+          for (std::size_t k = 0; k < vertices_.size(); ++k) {
+            const Vec<2> d = x[i] - vertices_[k];
+            const double dist = d.norm();
+            if (dist >= r || dist == 0) continue;
+            bool face = false;
+            for (int q = 0; q < ntouched; ++q)
+              face = face || touched[q] == vertex_segments_[k][0] ||
+                     touched[q] == vertex_segments_[k][1];
+            if (face) continue;
+            const Vec<2> nrm = d / dist;
+            contact(-2 - 2 * static_cast<std::int64_t>(k), nrm, r - dist,
+                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0);
+          }
+        } else {
+          for (const auto& f : faces_) {
+            const int ax = f.axis;
+            bool inside = true;
+            for (int d = 0; d < 3; ++d)
+              if (d != ax) inside = inside && x[i][d] >= f.lo[d] && x[i][d] <= f.hi[d];
+            if (!inside) continue;
+            const bool low = f.coord == f.lo[ax];
+            const double dist = low ? x[i][ax] - f.coord : f.coord - x[i][ax];
+            if (dist >= r || dist <= 0) continue;
+            V nrm = V::Zero();
+            nrm[ax] = low ? 1.0 : -1.0;
+            contact(-1 - 2 * static_cast<std::int64_t>(f.index + 64 * f.object), nrm, r - dist,
+                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0);
+          }
+        }
+        acc[i] = force / mi;
+        alpha[i] = torque / (inertia_factor * mi);
+        A.elastic[i] = elastic / thickness_;
+      }
+      contacts.fetch_add(local_contacts, std::memory_order_relaxed);
+    });
+  }
+  // Swap in the new contact lists (each particle wrote only its own).
+  long long particles = 0;
+  for (auto& A : solids_) {
+    A.contacts->swap(A.next);
+    particles += static_cast<long long>(A.set->size());
+  }
+  if (sc.dt > 0 && particles > 0) {
+    contact_sum_ += static_cast<double>(contacts.load()) / static_cast<double>(particles);
+    ++evaluations_;
+  }
+  if (overlap) {
+    // Name the deepest pair.
+    double worst = 0;
+    Id who = -1;
+    std::string set;
+    for (const auto& A : solids_) {
+      const auto& x = A.set->position();
+      for (std::size_t b = 0; b < solids_.size(); ++b)
+        for (std::size_t i = 0; i < A.set->size(); ++i)
+          sc.grid.for_each_neighbour(x[i], sc.binned[solids_[b].scene_index],
+                                     solids_[b].set->position(), 2 * radius_,
+                                     [&](Index, const V&, double r2) {
+                                       const double dlt = 2 * radius_ - std::sqrt(r2);
+                                       if (r2 > 0 && dlt > worst)
+                                         worst = dlt, who = A.set->id()[i], set = A.set->name();
+                                     });
+    }
+    std::ostringstream os;
+    os << "contact overlap " << (worst > 0 ? worst / radius_ : max_overlap_)
+       << " r exceeds /modules/dem/hertz_mindlin/max_overlap = " << max_overlap_
+       << ": the contact is too stiff for the step or the particles were generated overlapping; "
+          "reduce /time/cfl";
+    RunError e("dem/hertz_mindlin", who, os.str());
+    e.set = set;
+    throw e;
+  }
+}
+
+template <int D>
+void HertzMindlin<D>::dt_limits(std::vector<DtLimit>& out) const {
+  double t = INFINITY;
+  for (const auto& A : solids_) t = std::min(t, A.t_rayleigh);
+  out.push_back({"dem/hertz_mindlin Rayleigh", t});
+}
+
+template <int D>
+double HertzMindlin<D>::stored_energy(const Scene<D>&) const {
+  double e = 0;
+  for (const auto& A : solids_) {
+    const auto& w = *A.set->angular_velocity;
+    const auto& m = A.set->mass();
+    const double I = 0.4 * radius_ * radius_;
+    e += deterministic_sum(A.set->size(), [&](std::size_t i) {
+      const double el = i < A.elastic.size() ? A.elastic[i] : 0.0;
+      return 0.5 * I * m[i] * w[i].squaredNorm() + el;
+    });
+  }
+  return e;
+}
+
+template <int D>
+Json HertzMindlin<D>::info() const {
+  Json laws = Json::array();
+  for (std::size_t a = 0; a < n_mat_; ++a)
+    for (std::size_t b = a; b < n_mat_; ++b) {
+      const PairLaw& l = laws_[a * n_mat_ + b];
+      if (l.E_star == 0) continue;
+      laws.push_back({{"sets",
+                       {a + 1 == n_mat_ ? "walls" : solid_names_[a],
+                        b + 1 == n_mat_ ? "walls" : solid_names_[b]}},
+                      {"E_star_Pa", l.E_star},
+                      {"G_star_Pa", l.G_star},
+                      {"restitution", l.restitution},
+                      {"beta_calibrated", l.beta}});
+    }
+  double tr = INFINITY;
+  for (const auto& A : solids_) tr = std::min(tr, A.t_rayleigh);
+  return {{"radius_m", radius_},
+          {"rayleigh_time_s", tr},
+          {"contacts_per_particle", evaluations_ ? contact_sum_ / evaluations_ : 0.0},
+          {"pairs", laws}};
+}
+
+template <int D>
+Json HertzMindlin<D>::save_state() const {
+  return {{"contact_sum", contact_sum_}, {"evaluations", evaluations_}};
+}
+
+template <int D>
+void HertzMindlin<D>::load_state(const Json& s) {
+  contact_sum_ = s.at("contact_sum").get<double>();
+  evaluations_ = s.at("evaluations").get<long long>();
+}
+
+template class HertzMindlin<2>;
+template class HertzMindlin<3>;
+
+}  // namespace upm::dem

@@ -1,0 +1,128 @@
+// dem/hertz_mindlin — DEM contacts between solid particles and with analytic walls.
+//
+// What it models (Jiang, Chen & Qiu, Eq. 5-8, with the standard law where Eq. 6 as printed is not
+// Hertz-Mindlin: k_n there lacks delta^(1/2), and k_t has (1-nu^2)/G where Mindlin has (2-nu)/G):
+//   normal      F_n = (4/3) E* sqrt(R*) delta^(3/2) - gamma_n v_n, clipped at F_n >= 0 (no
+//               tension; the damping is calibrated for the clipped law, see below)
+//               1/E* = (1-nu_a^2)/E_a + (1-nu_b^2)/E_b, 1/R* = 1/r_a + 1/r_b (a rigid wall: 0, 0)
+//   tangential  k_t = 8 G* sqrt(R* delta), 1/G* = (2-nu_a)/G_a + (2-nu_b)/G_b, G = E / (2 (1+nu));
+//               F_t = -k_t xi - gamma_t v_t with the tangential displacement xi kept per contact
+//               across steps and neighbour rebuilds (rotated into the current tangent plane),
+//               Coulomb limit |F_t| <= mu F_n (Eq. 7; xi is then reset to the sliding force)
+//   dashpots    gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R* delta), and the same
+//               with S_t = 8 G* sqrt(R* delta) (Tsuji et al. 1992 in the form LIGGGHTS uses,
+//               gran/hertz/history). With F_n clipped at 0 the restitution of that form is not
+//               exactly e; beta is calibrated instead: e(beta) of the dimensionless clipped law
+//               x'' = -max(0, x^(3/2) + sqrt(5) |beta| x^(1/4) x') is integrated once and inverted,
+//               so the measured restitution equals the input e for any speed.
+//   motion      F = sum (F_n n + F_t), T = sum (-r_a n) x F_t, dv/dt = F/m, dw/dt = T/I (Eq. 7-8)
+// 2D convention: a particle stands for its dx x dx cell at the bulk density, mass per unit
+//   thickness rho dx^2; its contacts are those of a sphere of diameter dx (radius dx/2) with the
+//   3D law evaluated for the cell's mass rho dx^3 and divided by the reference thickness dx, so
+//   forces are per unit thickness like the fluid's. Moment of inertia I = (2/5) m r^2 (a sphere's
+//   ratio), in 2D and 3D. In 3D the mass is rho dx^3 ("cell", a body of particles has its true
+//   mass) or the sphere's rho (pi/6) dx^3 ("sphere", for single-grain benchmarks).
+// Walls: analytic, from /sets/walls: in 2D the tanks' inner faces and the polylines as segments
+//   (a vertex contact counts once, and only when no segment next to it touches the particle),
+//   in 3D the tanks' inner faces.
+// Time step: the Rayleigh time t_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), times /time/cfl; no
+//   sub-cycling (in the coupled scenes the SPH step is the smaller one).
+//
+// Parameters (/modules/dem/hertz_mindlin): materials/<set> (youngs_modulus [Pa], poisson [-],
+//   mass), materials/walls (rigid, or youngs_modulus and poisson), interactions [{sets, friction,
+//   restitution}], max_overlap [-].
+// Reads: solid sets' position, velocity, angular velocity, mass. Writes: <set>/dem_acceleration,
+//   <set>/angular_acceleration, <set>/contacts.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "engine/module.hpp"
+#include "engine/particles.hpp"
+
+namespace upm::dem {
+
+// Calibrated damping: the beta (< 0) whose clipped Hertz contact rebounds with restitution e.
+double beta_for_restitution(double e);
+// The restitution of the clipped law for a given beta (for tests).
+double restitution_for_beta(double beta);
+
+template <int D>
+struct ContactList {
+  static constexpr int kCapacity = D == 2 ? 10 : 18;
+  std::array<std::int64_t, kCapacity> key;
+  std::array<Vec<D>, kCapacity> xi;
+  int count = 0;
+};
+
+struct Material {
+  double E = 0, nu = 0, G = 0;
+  bool rigid = false;
+};
+
+struct PairLaw {
+  double E_star = 0, G_star = 0, friction = 0, beta = 0, restitution = 1;
+};
+
+template <int D>
+class HertzMindlin final : public Module<D> {
+ public:
+  using V = Vec<D>;
+  using R = Rot<D>;
+  static schema::Json parameters(int dim);
+  HertzMindlin(const schema::Json& params, const schema::Json& scene);
+
+  std::string key() const override { return "dem/hertz_mindlin"; }
+  double interaction_radius() const override { return dx_; }
+  void setup(Scene<D>& sc) override;
+  void compute(Scene<D>& sc) override;
+  std::vector<std::string> writes() const override;
+  void dt_limits(std::vector<DtLimit>& out) const override;
+  double stored_energy(const Scene<D>& sc) const override;
+  schema::Json info() const override;
+  schema::Json save_state() const override;
+  void load_state(const schema::Json& s) override;
+
+ private:
+  struct Segment {
+    Vec<2> a, b;
+    int object, index;
+  };
+  struct Face {  // 3D: an axis-aligned rectangle, normal axis `axis`, inward sign
+    int axis;
+    double coord;
+    Vec<3> lo, hi;
+    int object, index;
+  };
+  struct SolidSet {
+    ParticleSet<D>* set;
+    std::size_t scene_index;
+    Material material;
+    std::vector<V>* acc;
+    std::vector<ContactList<D>>* contacts;
+    std::vector<ContactList<D>> next;  // double buffer
+    std::vector<double> elastic;       // per-particle share of the elastic energy
+    double mass_factor;  // mass used by the contact law / stored mass (dx in 2D, 1 in 3D)
+    double t_rayleigh;
+  };
+  const PairLaw& law(std::size_t a, std::size_t b) const { return laws_[a * n_mat_ + b]; }
+
+  schema::Json params_;
+  double dx_, radius_, max_overlap_, thickness_;
+  std::vector<std::string> solid_names_;
+  std::vector<SolidSet> solids_;
+  std::vector<PairLaw> laws_;  // n_mat x n_mat, the last material is the walls
+  std::size_t n_mat_ = 0;
+  std::vector<Segment> segments_;
+  std::vector<Vec<2>> vertices_;  // 2D polyline vertices (for vertex contacts)
+  std::vector<std::array<int, 2>> vertex_segments_;  // adjacent segments (-1 if none)
+  std::vector<Face> faces_;
+  // Statistics.
+  double contact_sum_ = 0;
+  long long evaluations_ = 0;
+};
+
+}  // namespace upm::dem
