@@ -38,3 +38,9 @@ gtest_discover_tests(test_sph_validation PROPERTIES LABELS "validation" TIMEOUT 
 
 upm_test(test_checkpoint test_checkpoint.cpp)
 add_dependencies(test_checkpoint upm-engine)
+
+# DEM: each case its own ctest test, label `dem` (in the default suite).
+add_executable(test_dem test_dem.cpp)
+target_link_libraries(test_dem PRIVATE upm_modules upm_engine GTest::gtest GTest::gtest_main)
+target_compile_definitions(test_dem PRIVATE ${UPM_TEST_DEFINES})
+gtest_discover_tests(test_dem PROPERTIES LABELS "dem" DISCOVERY_TIMEOUT 60)

@@ -31,8 +31,13 @@ inline std::vector<std::vector<double>> read_reference(const std::string& name) 
     std::vector<double> row;
     std::stringstream ss(line);
     std::string cell;
-    while (std::getline(ss, cell, ','))
-      row.push_back(std::stod(cell));
+    while (std::getline(ss, cell, ',')) {  // a text cell reads as NaN
+      try {
+        row.push_back(std::stod(cell));
+      } catch (const std::invalid_argument&) {
+        row.push_back(NAN);
+      }
+    }
     rows.push_back(row);
   }
   return rows;

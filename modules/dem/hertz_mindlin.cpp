@@ -22,8 +22,8 @@ namespace {
 constexpr const char* kPtr = "/modules/dem/hertz_mindlin";
 const double kSqrt56 = std::sqrt(5.0 / 6.0);
 
-// The dimensionless clipped Hertz law with Tsuji damping: x'' = -max(0, x^1.5 + sqrt(5) b x^0.25 x'),
-// x(0) = 0, x'(0) = 1 (b = |beta|). Returns the rebound speed.
+// The dimensionless clipped Hertz law with Tsuji damping: x'' = -max(0, x^1.5 + sqrt(5) b x^0.25
+// x'), x(0) = 0, x'(0) = 1 (b = |beta|). Returns the rebound speed.
 double clipped_rebound(double b) {
   auto acc = [b](double x, double v) {
     const double xp = std::max(x, 0.0);
@@ -50,12 +50,15 @@ double clipped_rebound(double b) {
 
 }  // namespace
 
-double restitution_for_beta(double beta) { return clipped_rebound(std::abs(beta)); }
+double restitution_for_beta(double beta) {
+  return clipped_rebound(std::abs(beta));
+}
 
 double beta_for_restitution(double e) {
   if (e >= 1.0) return 0.0;
   double lo = 0, hi = 1;
-  while (clipped_rebound(hi) > e) hi *= 2;
+  while (clipped_rebound(hi) > e)
+    hi *= 2;
   for (int it = 0; it < 60; ++it) {
     const double mid = 0.5 * (lo + hi);
     (clipped_rebound(mid) > e ? lo : hi) = mid;
@@ -78,15 +81,15 @@ Json HertzMindlin<D>::parameters(int) {
   for (const auto& s : set_names())
     if (s.kind == SetKind::Solid) mats.push_back({s.name, material});
   mats.push_back(
-      {"walls",
-       schema::object("the analytic walls (the tanks and polylines of /sets/walls)",
-                      {{"rigid", schema::boolean("infinitely stiff walls", true)},
-                       {"youngs_modulus",
-                        schema::number({.doc = "Young's modulus E (when not rigid)", .unit = "Pa",
-                                        .gt = 0.0})},
-                       {"poisson", schema::number({.doc = "Poisson's ratio (when not rigid)",
-                                                   .min = 0.0,
-                                                   .lt = 0.5})}})});
+      {"walls", schema::object(
+                    "the analytic walls (the tanks and polylines of /sets/walls)",
+                    {{"rigid", schema::boolean("infinitely stiff walls", true)},
+                     {"youngs_modulus",
+                      schema::number(
+                          {.doc = "Young's modulus E (when not rigid)", .unit = "Pa", .gt = 0.0})},
+                     {"poisson",
+                      schema::number(
+                          {.doc = "Poisson's ratio (when not rigid)", .min = 0.0, .lt = 0.5})}})});
   std::vector<std::string> names;
   for (const auto& s : set_names())
     if (s.kind != SetKind::Fluid) names.push_back(s.name);
@@ -94,8 +97,12 @@ Json HertzMindlin<D>::parameters(int) {
   Json pair = pair_names;
   Json interaction = schema::object(
       "contact properties of one pair of materials",
-      {{"sets", Json{{"type", "array"}, {"items", pair}, {"minItems", 2}, {"maxItems", 2},
-                     {"description", "the two materials, e.g. [\"slide\", \"walls\"]"}},
+      {{"sets",
+        Json{{"type", "array"},
+             {"items", pair},
+             {"minItems", 2},
+             {"maxItems", 2},
+             {"description", "the two materials, e.g. [\"slide\", \"walls\"]"}},
         true},
        {"friction", schema::number({.doc = "Coulomb friction coefficient mu", .min = 0.0}), true},
        {"restitution",
@@ -205,19 +212,20 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
       int before = k - 1, after = k;
       if (closed && before < 0) before = ns - 1;
       if (after >= ns) after = -1;
-      vertex_segments_.push_back({before < 0 ? -1 : first_segment + before,
-                                  after < 0 ? -1 : first_segment + after});
+      vertex_segments_.push_back(
+          {before < 0 ? -1 : first_segment + before, after < 0 ? -1 : first_segment + after});
     }
     (void)first_vertex;
     ++object;
   };
   for (const auto& t : w["tanks"]) {
     Vec<D> lo, hi;
-    for (int d = 0; d < D; ++d) lo[d] = t["min"][d].get<double>(), hi[d] = t["max"][d].get<double>();
+    for (int d = 0; d < D; ++d)
+      lo[d] = t["min"][d].get<double>(), hi[d] = t["max"][d].get<double>();
     const bool open = t["open_top"].get<bool>();
     if constexpr (D == 2) {
-      std::vector<Vec<2>> pts = {{lo.x(), hi.y()}, {lo.x(), lo.y()}, {hi.x(), lo.y()},
-                                 {hi.x(), hi.y()}};
+      std::vector<Vec<2>> pts = {
+          {lo.x(), hi.y()}, {lo.x(), lo.y()}, {hi.x(), lo.y()}, {hi.x(), hi.y()}};
       add_polyline(pts, !open);
     } else {
       int index = 0;
@@ -232,7 +240,8 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
   if constexpr (D == 2)
     for (const auto& pl : w["polylines"]) {
       std::vector<Vec<2>> pts;
-      for (const auto& q : pl["points"]) pts.emplace_back(q[0].get<double>(), q[1].get<double>());
+      for (const auto& q : pl["points"])
+        pts.emplace_back(q[0].get<double>(), q[1].get<double>());
       add_polyline(pts, false);
     }
 }
@@ -315,8 +324,8 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
 
         // One contact: n points from the partner to i, vc is i's contact-point velocity
         // relative to the partner's.
-        auto contact = [&](std::int64_t key, const V& nrm, double delta, const V& vc,
-                           double m_star, double r_star, const PairLaw& law, double share) {
+        auto contact = [&](std::int64_t key, const V& nrm, double delta, const V& vc, double m_star,
+                           double r_star, const PairLaw& law, double share) {
           const double sqrt_rd = std::sqrt(r_star * delta);
           const double kn = 4.0 / 3.0 * law.E_star * sqrt_rd;
           const double sn = 2.0 * law.E_star * sqrt_rd, st = 8.0 * law.G_star * sqrt_rd;
@@ -382,8 +391,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
                 const V nrm = d / dist;
                 const V vc = v[i] - vb[j] - r * spin_cross_n(w[i] + wb[j], nrm);
                 const double mj = mb[j] * B.mass_factor;
-                const std::int64_t key =
-                    (static_cast<std::int64_t>(B.scene_index) << 40) | idb[j];
+                const std::int64_t key = (static_cast<std::int64_t>(B.scene_index) << 40) | idb[j];
                 contact(key, nrm, 2 * r - dist, vc, mi * mj / (mi + mj), 0.5 * r, lw, 0.5);
               });
         }
@@ -482,7 +490,8 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
 template <int D>
 void HertzMindlin<D>::dt_limits(std::vector<DtLimit>& out) const {
   double t = INFINITY;
-  for (const auto& A : solids_) t = std::min(t, A.t_rayleigh);
+  for (const auto& A : solids_)
+    t = std::min(t, A.t_rayleigh);
   out.push_back({"dem/hertz_mindlin Rayleigh", t});
 }
 
@@ -517,7 +526,8 @@ Json HertzMindlin<D>::info() const {
                       {"beta_calibrated", l.beta}});
     }
   double tr = INFINITY;
-  for (const auto& A : solids_) tr = std::min(tr, A.t_rayleigh);
+  for (const auto& A : solids_)
+    tr = std::min(tr, A.t_rayleigh);
   return {{"radius_m", radius_},
           {"rayleigh_time_s", tr},
           {"contacts_per_particle", evaluations_ ? contact_sum_ / evaluations_ : 0.0},

@@ -117,7 +117,7 @@ class HertzMindlin final : public Module<D> {
   std::vector<PairLaw> laws_;  // n_mat x n_mat, the last material is the walls
   std::size_t n_mat_ = 0;
   std::vector<Segment> segments_;
-  std::vector<Vec<2>> vertices_;  // 2D polyline vertices (for vertex contacts)
+  std::vector<Vec<2>> vertices_;                     // 2D polyline vertices (for vertex contacts)
   std::vector<std::array<int, 2>> vertex_segments_;  // adjacent segments (-1 if none)
   std::vector<Face> faces_;
   // Statistics.
