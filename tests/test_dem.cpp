@@ -134,3 +134,87 @@ TEST(Restitution, CalibrationInvertsTheClippedLaw) {
 
 }  // namespace
 }  // namespace upm::test
+
+namespace upm::test {
+namespace {
+
+// A DEM scene of single grains over a rigid floor (a tank from z = 0), friction mu, restitution e.
+Json grain_scene(int dim, double R, double mu, double e, const Json& points, double end,
+                 double gz) {
+  const double L = 50 * R;
+  Json lo = dim == 2 ? Json{-L, -L} : Json{-L, -L, -L};
+  Json hi = dim == 2 ? Json{L, L} : Json{L, L, L};
+  Json tlo = dim == 2 ? Json{-0.8 * L, 0.0} : Json{-0.8 * L, -0.8 * L, 0.0};
+  Json thi = dim == 2 ? Json{0.8 * L, 0.8 * L} : Json{0.8 * L, 0.8 * L, 0.8 * L};
+  Json g = dim == 2 ? Json{0.0, gz} : Json{0.0, 0.0, gz};
+  return {{"dimension", dim},
+          {"spacing", 2 * R},
+          {"gravity", g},
+          {"domain", {{"min", lo}, {"max", hi}}},
+          {"time", {{"end", end}, {"cfl", 0.02}}},
+          {"output", {{"interval", end}}},
+          {"sets",
+           {{"grains", {{"density", 2500.0}, {"points", points}}},
+            {"walls", {{"density", 1000.0}, {"tanks", {{{"min", tlo}, {"max", thi}}}}}}}},
+          {"modules",
+           {{"dem",
+             {{"hertz_mindlin",
+               {{"materials",
+                 {{"grains", {{"youngs_modulus", 1e8}, {"poisson", 0.3}}},
+                  {"walls", {{"rigid", true}}}}},
+                {"interactions",
+                 {{{"sets", {"grains", "walls"}}, {"friction", mu}, {"restitution", e}},
+                  {{"sets", {"grains", "grains"}}, {"friction", mu}, {"restitution", e}}}}}}}}}}};
+}
+
+template <int D>
+std::unique_ptr<Simulation<D>> make_sim(const Json& doc) {
+  const Registry& reg = modules::registry();
+  return std::make_unique<Simulation<D>>(build_scene<D>(resolve_config(doc, reg), reg),
+                                         RunOptions{});
+}
+
+// Oblique impact on a wall in the gross-sliding range, against rigid-body impulse theory:
+// v_n' = e v_n, v_t' = v_t - mu (1 + e) v_n, w' = (5/2) mu (1 + e) v_n / R (I = 2/5 m R^2).
+TEST(ObliqueImpact, GrossSlidingMatchesImpulseTheory) {
+  const double R = 0.005, v = 1.0, mu = 0.1, e = 0.5;
+  for (const double deg : {45.0, 60.0, 75.0}) {  // sliding throughout: tan > 3.5 mu (1 + e)
+    const double th = deg * std::numbers::pi / 180;
+    const double vn = v * std::cos(th), vt = v * std::sin(th);
+    Json pts = Json::array({{{"position", {0.0, 0.0, 1.01 * R}}, {"velocity", {vt, 0.0, -vn}}}});
+    auto sim = make_sim<3>(grain_scene(3, R, mu, e, pts, 0.02 * R / vn + 2e-3, 0.0));
+    sim->run();
+    const auto& g = *sim->scene().find("grains");
+    const Vec<3> v1 = g.velocity()[0];
+    const double w1 = (*g.angular_velocity)[0].y();
+    const double vt_expected = vt - mu * (1 + e) * vn, w_expected = 2.5 * mu * (1 + e) * vn / R;
+    std::cout << "oblique " << deg << " deg: v_n' " << v1.z() << " (" << e * vn << "), v_t' "
+              << v1.x() << " (" << vt_expected << "), spin " << w1 << " (" << w_expected
+              << "), rebound angle " << std::atan2(v1.x(), v1.z()) * 180 / std::numbers::pi
+              << " deg (" << std::atan2(vt_expected, e * vn) * 180 / std::numbers::pi << ")\n";
+    EXPECT_NEAR(v1.z(), e * vn, 0.01 * e * vn);
+    EXPECT_NEAR(v1.x(), vt_expected, 0.01 * vt_expected);  // tangential restitution
+    EXPECT_NEAR(std::abs(w1), w_expected, 0.01 * w_expected);
+    EXPECT_NEAR(std::atan2(v1.x(), v1.z()), std::atan2(vt_expected, e * vn), 0.01);
+  }
+}
+
+// A spinning disk set down on a frictional floor ends rolling without slipping at
+// v = w0 R I / (I + m R^2) = (2/7) w0 R for I = (2/5) m R^2.
+TEST(SpinningDisk, EndsRollingAtTheRigidBodySpeed) {
+  const double R = 0.01, w0 = 20.0, mu = 0.3, g = 9.81;
+  Json pts = Json::array({{{"position", {0.0, 0.999 * R}}, {"velocity", {0.0, 0.0}}}});
+  const double slip_time = (2.0 / 7.0) * w0 * R / (mu * g);
+  auto sim = make_sim<2>(grain_scene(2, R, mu, 0.5, pts, 3 * slip_time + 0.05, -g));
+  auto& grains = *sim->scene().find("grains");
+  (*grains.angular_velocity)[0][0] = w0;
+  sim->run();
+  const double v = grains.velocity()[0].x(), w = (*grains.angular_velocity)[0][0];
+  std::cout << "spinning disk: v " << v << " (" << -2.0 / 7.0 * w0 * R << "), w R " << w * R
+            << "\n";
+  EXPECT_NEAR(v, -2.0 / 7.0 * w0 * R, 0.01 * 2.0 / 7.0 * w0 * R);
+  EXPECT_NEAR(v, -w * R, 0.01 * std::abs(v));  // rolling without slipping
+}
+
+}  // namespace
+}  // namespace upm::test

@@ -348,9 +348,9 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
           V ft = -st * xi - gt * vt;
           const double limit = law.friction * fn;
           const double ftn = ft.norm();
-          if (ftn > limit) {  // Coulomb: slide, and keep the spring at the sliding force
+          if (ftn > limit) {  // Coulomb: slide; the spring alone carries the sliding force
             ft *= ftn > 0 ? limit / ftn : 0.0;
-            xi = st > 0 ? V(-(ft + gt * vt) / st) : V::Zero();
+            xi = st > 0 ? V(-ft / st) : V::Zero();
           }
           if (out.count < ContactList<D>::kCapacity) {
             out.key[out.count] = key;

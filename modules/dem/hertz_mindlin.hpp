@@ -8,7 +8,10 @@
 //   tangential  k_t = 8 G* sqrt(R* delta), 1/G* = (2-nu_a)/G_a + (2-nu_b)/G_b, G = E / (2 (1+nu));
 //               F_t = -k_t xi - gamma_t v_t with the tangential displacement xi kept per contact
 //               across steps and neighbour rebuilds (rotated into the current tangent plane),
-//               Coulomb limit |F_t| <= mu F_n (Eq. 7; xi is then reset to the sliding force)
+//               Coulomb limit |F_t| <= mu F_n (Eq. 7). While sliding, xi is reset so that the
+//               spring alone carries the sliding force (xi = -F_t / k_t); resetting it to
+//               -(F_t + gamma_t v_t) / k_t, as LIGGGHTS does, flips the force early in a contact,
+//               where k_t grows fast (measured: an oblique impact lost 18 % of its impulse).
 //   dashpots    gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R* delta), and the same
 //               with S_t = 8 G* sqrt(R* delta) (Tsuji et al. 1992 in the form LIGGGHTS uses,
 //               gran/hertz/history). With F_n clipped at 0 the restitution of that form is not
