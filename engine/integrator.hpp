@@ -16,8 +16,12 @@
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/parallel_reduce.h>
 
+#include <cmath>
 #include <vector>
 
+#include <Eigen/Geometry>
+
+#include "engine/reduce.hpp"
 #include "engine/scene.hpp"
 
 namespace upm {
@@ -37,9 +41,10 @@ class LeapfrogKDK {
       auto& x = s.position();
       auto& v = s.velocity();
       const auto& a = s.acceleration();
-      const bool moving = s.moving();
+      const bool moving = s.moving() && !s.rigid.enabled;
       auto* w = s.angular_velocity;
       const auto* alpha = s.angular_acceleration;
+      if (s.rigid.enabled) drift_rigid(s, dt);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
         if (moving)
           for (std::size_t i = r.begin(); i != r.end(); ++i) {
@@ -47,7 +52,8 @@ class LeapfrogKDK {
             x[i] += dt * v[i];
           }
         if (moving && w)
-          for (std::size_t i = r.begin(); i != r.end(); ++i) (*w)[i] += 0.5 * dt * (*alpha)[i];
+          for (std::size_t i = r.begin(); i != r.end(); ++i)
+            (*w)[i] += 0.5 * dt * (*alpha)[i];
         for (const auto& q : s.integrated) {
           auto& val = *q.value;
           const auto& rate = *q.rate;
@@ -93,7 +99,92 @@ class LeapfrogKDK {
             val[i] += 0.5 * dt * (rate[i] - old[i]);
         }
       });
+      if (s.rigid.enabled) kick_rigid(s, dt);
     }
+  }
+
+ private:
+  static Vec<D> spin_cross(const Rot<D>& w, const Vec<D>& r) {  // w x r
+    if constexpr (D == 2)
+      return Vec<D>(-w[0] * r.y(), w[0] * r.x());
+    else
+      return w.cross(r);
+  }
+
+  // Rigid bodies: the body's centre and angle are integrated by the same leapfrog; the particles
+  // follow rigidly: x_i = X + R(angle) r_i, v_i = V + Omega x (x_i - X).
+  void drift_rigid(ParticleSet<D>& s, double dt) {
+    RigidBody<D>& b = s.rigid;
+    b.V += 0.5 * dt * b.A;
+    b.Omega += 0.5 * dt * b.Alpha;
+    b.X += dt * b.V;
+    if constexpr (D == 2) b.angle += dt * b.Omega[0];
+    place_rigid(s);
+  }
+
+  void place_rigid(ParticleSet<D>& s) {
+    RigidBody<D>& b = s.rigid;
+    auto& x = s.position();
+    auto& v = s.velocity();
+    const auto& off = *b.offset;
+    Eigen::Matrix<double, D, D> rot = Eigen::Matrix<double, D, D>::Identity();
+    if constexpr (D == 2) {
+      const double c = std::cos(b.angle), sn = std::sin(b.angle);
+      rot << c, -sn, sn, c;
+    }
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      x[i] = b.X + rot * off[i];
+      v[i] = b.V + spin_cross(b.Omega, x[i] - b.X);
+      if (s.angular_velocity) (*s.angular_velocity)[i] = b.Omega;
+    }
+  }
+
+  void kick_rigid(ParticleSet<D>& s, double dt) {
+    RigidBody<D>& b = s.rigid;
+    const auto& x = s.position();
+    const auto& a = s.acceleration();
+    const auto& m = s.mass();
+    const std::vector<double>* inertia =
+        s.has("inertia") ? &s.template get<double>("inertia") : nullptr;
+    if (!b.initialised) {  // at t = 0, after every module's set-up
+      b.mass = deterministic_sum(s.size(), [&](std::size_t i) { return m[i]; });
+      for (int d = 0; d < D; ++d) {
+        b.X[d] =
+            deterministic_sum(s.size(), [&](std::size_t i) { return m[i] * x[i][d]; }) / b.mass;
+        b.V[d] =
+            deterministic_sum(s.size(), [&](std::size_t i) { return m[i] * s.velocity()[i][d]; }) /
+            b.mass;
+      }
+      for (std::size_t i = 0; i < s.size(); ++i)
+        (*b.offset)[i] = x[i] - b.X;
+      // Inertia about the centre, with the particles' own spin inertia.
+      b.inertia = deterministic_sum(s.size(), [&](std::size_t i) {
+        return m[i] * (x[i] - b.X).squaredNorm() + (inertia ? (*inertia)[i] : 0.0);
+      });
+      b.initialised = true;
+    }
+    Vec<D> F;
+    for (int d = 0; d < D; ++d)
+      F[d] = deterministic_sum(s.size(), [&](std::size_t i) { return m[i] * a[i][d]; });
+    b.F = F;
+    b.A = F / b.mass;
+    for (int d = 0; d < D; ++d)
+      if (!b.translate[d]) b.A[d] = 0.0;
+    b.Alpha.setZero();
+    if (b.rotate) {
+      if constexpr (D == 2) {
+        const auto* alpha = s.angular_acceleration;
+        const double T = deterministic_sum(s.size(), [&](std::size_t i) {
+          const Vec<D> r = x[i] - b.X;
+          const double own = (inertia && alpha) ? (*inertia)[i] * (*alpha)[i][0] : 0.0;
+          return m[i] * (r.x() * a[i].y() - r.y() * a[i].x()) + own;
+        });
+        b.Alpha[0] = T / b.inertia;
+      }
+    }
+    b.V += 0.5 * dt * b.A;
+    b.Omega += 0.5 * dt * b.Alpha;
+    place_rigid(s);
   }
 };
 

@@ -51,7 +51,8 @@ SetSnapshot snapshot(const ParticleSet<D>& set, double time) {
     } else if (D == 2 && f->type() == typeid(Rot<D>)) {  // about z: one component
       const auto& v = static_cast<const Field<Rot<D>>*>(f)->data;
       SetSnapshot::Array a{f->name(), 1, std::vector<double>(s.n)};
-      for (std::size_t i = 0; i < s.n; ++i) a.values[i] = v[i][0];
+      for (std::size_t i = 0; i < s.n; ++i)
+        a.values[i] = v[i][0];
       s.arrays.push_back(std::move(a));
     } else if (f->type() == typeid(Id)) {
       const auto& v = static_cast<const Field<Id>*>(f)->data;

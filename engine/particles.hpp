@@ -4,6 +4,7 @@
 // Vector fields hold D components; a 2D run carries no third component.
 #pragma once
 
+#include <array>
 #include <map>
 #include <memory>
 #include <stdexcept>
@@ -55,6 +56,21 @@ class Field final : public FieldBase {
   std::size_t element_size() const override { return sizeof(T); }
   char* bytes() override { return reinterpret_cast<char*>(data.data()); }
   const char* bytes() const override { return reinterpret_cast<const char*>(data.data()); }
+};
+
+// A set that moves as one rigid body (a clump): mass, centre of mass and inertia from its
+// particles; translation restricted to some axes, rotation optional (2D only for now).
+template <int D>
+struct RigidBody {
+  bool enabled = false;
+  std::array<bool, D> translate{};
+  bool rotate = true;
+  double mass = 0, inertia = 0;  // about the centre of mass, including the particles' own spin
+  double angle = 0;              // 2D
+  Vec<D> X = Vec<D>::Zero(), V = Vec<D>::Zero(), A = Vec<D>::Zero(), F = Vec<D>::Zero();
+  Rot<D> Omega = Rot<D>::Zero(), Alpha = Rot<D>::Zero();
+  std::vector<Vec<D>>* offset = nullptr;  // each particle's position in the body frame
+  bool initialised = false;               // inertia computed (after the modules' set-up)
 };
 
 template <int D>
@@ -148,6 +164,7 @@ class ParticleSet {
     std::vector<double>* rate_prev;
   };
   std::vector<Integrated> integrated;
+  RigidBody<D> rigid;
   // Angular velocity and its rate (torque / inertia), kicked like the velocity by the integrator.
   std::vector<Rot<D>>* angular_velocity = nullptr;
   std::vector<Rot<D>>* angular_acceleration = nullptr;

@@ -45,6 +45,13 @@ Json set_schema(int dim, const SetName& set) {
       {"density", schema::number({.doc = "material density", .unit = "kg/m^3", .gt = 0.0}), true},
       {"blocks", schema::array(block, "boxes filled with particles")},
       {"points", schema::array(single, "single particles")}};
+  if (set.kind == SetKind::Solid)
+    props.push_back(
+        {"rigid",
+         schema::object("the whole set moves as one rigid body (a clump)",
+                        {{"translation", schema::string("allowed translation", "free",
+                                                        {"free", "vertical", "none"})},
+                         {"rotation", schema::boolean("may rotate (2D only for now)", true)}})});
   if (set.kind == SetKind::Wall) {
     props.push_back({"layers", schema::integer({.doc = "wall thickness in particle layers (must "
                                                        "cover the kernel support)",
@@ -150,7 +157,8 @@ void block_sites(const Json& cfg, const std::string& bp, double dx, std::vector<
                          ? vec_at<D>(cfg, bp + "/velocity")
                          : Vec<D>::Zero();
   long total = 1;
-  for (int d = 0; d < D; ++d) total *= n[d];
+  for (int d = 0; d < D; ++d)
+    total *= n[d];
   if (total > 200'000'000)
     throw ConfigError(bp, "holds " + std::to_string(total) + " particles; raise /spacing");
   for (long k = 0; k < total; ++k) {
@@ -439,6 +447,19 @@ std::unique_ptr<Scene<D>> build_scene(const Json& cfg, const Registry& registry)
       continue;
     }
     sc->sets.push_back(std::make_unique<ParticleSet<D>>(s.name, s.kind));
+    if (cfg["sets"][s.name].contains("rigid")) {
+      const Json& rb = cfg["sets"][s.name]["rigid"];
+      RigidBody<D>& body = sc->sets.back()->rigid;
+      body.enabled = true;
+      const std::string tr = rb["translation"].get<std::string>();
+      for (int d = 0; d < D; ++d)
+        body.translate[d] = tr == "free" || (tr == "vertical" && d == D - 1);
+      body.rotate = rb["rotation"].get<bool>();
+      if (D == 3 && body.rotate)
+        throw ConfigError(std::string("/sets/") + s.name + "/rigid/rotation",
+                          "rotating rigid bodies are 2D only for now; set false");
+      body.offset = &sc->sets.back()->template add<Vec<D>>("body_offset", false);
+    }
     const ParticleSet<D>* w = nullptr;
     for (const auto& t : sc->sets)
       w = t->kind() == SetKind::Wall ? t.get() : w;

@@ -142,6 +142,7 @@ void Simulation<D>::write_frame(int index) {
   for (const auto& s : scene_->sets)
     frame.push_back(snapshot<D>(*s, scene_->time));
   out_->last_frame_time = scene_->time;
+  record_trajectories();
   auto shared = std::make_shared<std::vector<SetSnapshot>>(std::move(frame));
   Output* o = out_.get();
   o->background.submit([o, shared, index] { o->series.write(*shared, index); });
@@ -196,7 +197,89 @@ Json Simulation<D>::loop_state() const {
           {"start_budget", st_.start_budget},
           {"wall_before", st_.wall_before},
           {"series", series},
+          {"trajectories", st_.trajectories},
+          {"rigid", rigid_state()},
           {"modules", modules}};
+}
+
+template <int D>
+Json Simulation<D>::rigid_state() const {
+  Json out = Json::object();
+  auto vec = [](const auto& v) {
+    Json a = Json::array();
+    for (int d = 0; d < v.size(); ++d)
+      a.push_back(v[d]);
+    return a;
+  };
+  for (const auto& s : scene_->sets) {
+    const RigidBody<D>& b = s->rigid;
+    if (!b.enabled) continue;
+    out[s->name()] = {{"X", vec(b.X)},         {"V", vec(b.V)},
+                      {"A", vec(b.A)},         {"F", vec(b.F)},
+                      {"Omega", vec(b.Omega)}, {"Alpha", vec(b.Alpha)},
+                      {"angle", b.angle},      {"mass", b.mass},
+                      {"inertia", b.inertia},  {"initialised", b.initialised}};
+  }
+  return out;
+}
+
+template <int D>
+void Simulation<D>::load_rigid_state(const Json& j) {
+  auto vec = [](const Json& a, auto& v) {
+    for (int d = 0; d < v.size(); ++d)
+      v[d] = a.at(d).get<double>();
+  };
+  for (auto& s : scene_->sets) {
+    RigidBody<D>& b = s->rigid;
+    if (!b.enabled || !j.contains(s->name())) continue;
+    const Json& r = j[s->name()];
+    vec(r.at("X"), b.X);
+    vec(r.at("V"), b.V);
+    vec(r.at("A"), b.A);
+    vec(r.at("F"), b.F);
+    vec(r.at("Omega"), b.Omega);
+    vec(r.at("Alpha"), b.Alpha);
+    b.angle = r.at("angle").get<double>();
+    b.mass = r.at("mass").get<double>();
+    b.inertia = r.at("inertia").get<double>();
+    b.initialised = r.at("initialised").get<bool>();
+  }
+}
+
+// One CSV row per frame for each rigid body: time, centre, velocity, total force, angle, spin.
+template <int D>
+void Simulation<D>::record_trajectories() {
+  if (!out_) return;
+  for (const auto& s : scene_->sets) {
+    const RigidBody<D>& b = s->rigid;
+    if (!b.enabled) continue;
+    Json row = Json::array({scene_->time});
+    for (int d = 0; d < D; ++d)
+      row.push_back(b.X[d]);
+    for (int d = 0; d < D; ++d)
+      row.push_back(b.V[d]);
+    for (int d = 0; d < D; ++d)
+      row.push_back(b.F[d]);
+    row.push_back(b.angle);
+    row.push_back(b.Omega[0]);
+    Json& rows = st_.trajectories[s->name()];
+    if (!rows.is_array()) rows = Json::array();
+    rows.push_back(row);
+    const char* axes[] = {"x", "y", "z"};
+    std::ostringstream csv;
+    csv << "time_s";
+    for (const char* q : {"", "v", "f"})
+      for (int d = 0; d < D; ++d)
+        csv << "," << q << axes[d] << (q[0] == 'f' ? "_N" : q[0] == 'v' ? "_m_per_s" : "_m");
+    csv << ",angle_rad,omega_rad_per_s\n" << std::setprecision(10);
+    for (const auto& r : rows) {
+      for (std::size_t k = 0; k < r.size(); ++k)
+        csv << (k ? "," : "") << r[k].get<double>();
+      csv << "\n";
+    }
+    write_text_atomic((fs::path(opt_.out_dir) / (s->name() + "_trajectory.csv")).string(),
+                      csv.str());
+  }
 }
 
 template <int D>
@@ -220,6 +303,8 @@ void Simulation<D>::restore(const CheckpointData& data) {
   for (const auto& mod : sc.modules)
     if (m.at("modules").contains(mod->key())) mod->load_state(m["modules"][mod->key()]);
   restored_series_ = m.at("series");
+  st_.trajectories = m.at("trajectories");
+  load_rigid_state(m.at("rigid"));
   first_evaluation_ = false;
   resumed_ = true;
 }

@@ -56,6 +56,9 @@ class Simulation {
   void progress(double wall, bool final);
 
   schema::Json loop_state() const;
+  schema::Json rigid_state() const;
+  void load_rigid_state(const schema::Json& j);
+  void record_trajectories();
   void write_checkpoint();
 
   // The time loop's state (carried by checkpoints).
@@ -65,6 +68,7 @@ class Simulation {
     double last_frame_time = -1, dt_lo = INFINITY, dt_hi = 0, wall_before = 0;
     std::map<std::string, long long> bindings;
     schema::Json start_budget;
+    schema::Json trajectories = schema::Json::object();
   } st_;
   bool resumed_ = false;
   schema::Json restored_series_;

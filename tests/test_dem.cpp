@@ -218,3 +218,61 @@ TEST(SpinningDisk, EndsRollingAtTheRigidBodySpeed) {
 
 }  // namespace
 }  // namespace upm::test
+
+namespace upm::test {
+namespace {
+
+// A rigid block (clump of 10 x 4 grains) on a frictional floor, gravity tilted by the incline
+// angle: sticks below atan(mu), slides above with a = g (sin a - mu cos a).
+struct BlockResult {
+  double displacement, acceleration, angle;
+};
+
+BlockResult block_on_incline(double deg, double mu) {
+  const double R = 0.005, g = 9.81, a = deg * std::numbers::pi / 180;
+  Json doc = grain_scene(2, R, mu, 0.5, Json::array(), 0.35, -g);
+  doc["gravity"] = {g * std::sin(a), -g * std::cos(a)};
+  doc["sets"]["grains"].erase("points");
+  doc["sets"]["grains"]["blocks"] = {{{"min", {-0.18, 0.0}}, {"max", {-0.08, 0.04}}}};
+  doc["sets"]["grains"]["rigid"] = Json::object();
+  doc["time"]["cfl"] = 0.05;
+  auto sim = make_sim<2>(doc);
+  std::vector<std::pair<double, double>> vx;
+  double x0 = 0;
+  sim->after_step = [&](const Scene<2>& sc) {
+    const auto& b = sc.find("grains")->rigid;
+    if (sc.step == 0) x0 = b.X.x();
+    vx.emplace_back(sc.time, b.V.x());
+  };
+  sim->run();
+  const auto& b = sim->scene().find("grains")->rigid;
+  // Least-squares slope of v_x(t) over 0.1 s <= t <= 0.35 s (after the contacts settle).
+  double st = 0, sv = 0, stt = 0, stv = 0, n = 0;
+  for (const auto& [t, v] : vx)
+    if (t >= 0.1) st += t, sv += v, stt += t * t, stv += t * v, n += 1;
+  const double slope = (n * stv - st * sv) / (n * stt - st * st);
+  return {b.X.x() - x0, slope, b.angle};
+}
+
+TEST(BlockOnIncline, SticksBelowTheFrictionAngle) {
+  const auto r = block_on_incline(20.0, 0.5);  // atan(0.5) = 26.6 deg
+  std::cout << "block at 20 deg, mu 0.5: displacement " << r.displacement << " m, angle " << r.angle
+            << " rad\n";
+  EXPECT_LT(std::abs(r.displacement), 1e-4);  // elastic creep of the contacts only
+  EXPECT_LT(std::abs(r.angle), 1e-3);
+}
+
+TEST(BlockOnIncline, SlidesAboveWithCoulombAcceleration) {
+  for (const double deg : {35.0, 45.0}) {
+    const auto r = block_on_incline(deg, 0.5);
+    const double a = deg * std::numbers::pi / 180;
+    const double expected = 9.81 * (std::sin(a) - 0.5 * std::cos(a));
+    std::cout << "block at " << deg << " deg, mu 0.5: acceleration " << r.acceleration << " ("
+              << expected << ")\n";
+    EXPECT_NEAR(r.acceleration, expected, 0.01 * expected);
+    EXPECT_LT(std::abs(r.angle), 1e-2);  // it slides flat, without tipping
+  }
+}
+
+}  // namespace
+}  // namespace upm::test

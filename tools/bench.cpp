@@ -48,11 +48,15 @@ int bench(const schema::Json& resolved, const std::vector<int>& threads, long lo
     std::cout << std::left << std::setw(8) << t << std::setw(11) << s["particles"].get<long>()
               << std::setw(8) << s["steps"].get<long>() << std::setw(10) << std::setprecision(4)
               << wall << std::setw(16) << std::setprecision(4)
-              << s["particle_steps_per_second"].get<double>() << std::setw(16) << set_rate
+              << s["particle_steps_per_second"].get<double>() << std::setw(20) << set_rate
               << std::setw(16) << set_rate * s["force_evaluations_per_step"].get<double>()
               << std::setw(9) << std::setprecision(3) << base / wall;
     for (const auto& [node, sec] : s["node_seconds"].items())
       std::cout << node << "=" << std::setprecision(3) << sec.template get<double>() << " ";
+    for (const auto& [key, info] : s["modules"].items())
+      if (info.contains("contacts_per_particle"))
+        std::cout << "contacts/particle=" << std::setprecision(3)
+                  << info["contacts_per_particle"].template get<double>() << " ";
     std::cout << "\n";
   }
   return 0;

@@ -262,6 +262,7 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     s->acceleration_sources.push_back(ss.acc);
     s->add_rotation();
     ss.contacts = &s->template add<ContactList<D>>("contacts", false);
+    auto& inertia = s->template add<double>("inertia", false);  // (2/5) m r^2, for rigid bodies
     ss.mass_factor = thickness_;
     if (D == 3 && m["mass"] == "sphere")
       for (std::size_t i = 0; i < s->size(); ++i)
@@ -271,6 +272,8 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     for (std::size_t i = 0; i < s->size(); ++i)
       rho_eff = std::max(rho_eff, s->mass()[i] * ss.mass_factor /
                                       (4.0 / 3.0 * std::numbers::pi * std::pow(radius_, 3)));
+    for (std::size_t i = 0; i < s->size(); ++i)
+      inertia[i] = 0.4 * s->mass()[i] * radius_ * radius_;
     ss.t_rayleigh = std::numbers::pi * radius_ * std::sqrt(rho_eff / ss.material.G) /
                     (0.1631 * ss.material.nu + 0.8766);
     solids_.push_back(std::move(ss));
@@ -383,6 +386,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
           const auto& mb = sb.mass();
           const auto& idb = sb.id();
           const PairLaw& lw = law(a, b);
+          if (a == b && sa.rigid.enabled) continue;  // a clump does not touch itself
           sc.grid.for_each_neighbour(
               x[i], sc.binned[B.scene_index], xb, 2 * r, [&](Index j, const V& d, double r2) {
                 if (a == b && j == i) return;
