@@ -457,8 +457,11 @@ RunReport Simulation<D>::run() {
          st_.start_budget["total"].template get<double>() - end["total"].get<double>()}}},
   };
   Json modules = Json::object();
-  for (const auto& m : sc.modules)
+  for (const auto& m : sc.modules) {
     modules[m->key()] = m->info();
+    if (modules[m->key()].contains("contacts_per_particle"))  // the DEM's mean coordination
+      summary["contacts_per_particle"] = modules[m->key()]["contacts_per_particle"];
+  }
   summary["modules"] = modules;
   if (!opt_.out_dir.empty())
     write_text_atomic((fs::path(opt_.out_dir) / "summary.json").string(), summary.dump(2) + "\n");

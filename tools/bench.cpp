@@ -30,7 +30,7 @@ int bench(const schema::Json& resolved, const std::vector<int>& threads, long lo
   double base = 0;
   std::cout << std::left << std::setw(8) << "threads" << std::setw(11) << "particles"
             << std::setw(8) << "steps" << std::setw(10) << "wall_s" << std::setw(16) << "p-steps/s"
-            << std::setw(16) << (set_name + " p-steps/s") << std::setw(16) << "force evals/s"
+            << std::setw(20) << (set_name + " p-steps/s") << std::setw(16) << "force evals/s"
             << std::setw(9) << "speedup"
             << "seconds per node\n";
   for (const int t : threads) {
