@@ -40,12 +40,21 @@ class FieldBase {
   bool output_;
 };
 
+// New elements start at zero (Eigen's fixed-size vectors are not initialised by default).
+template <class T>
+T zero_value() {
+  if constexpr (requires { T::Zero(); })
+    return T::Zero();
+  else
+    return T{};
+}
+
 template <class T>
 class Field final : public FieldBase {
  public:
   using FieldBase::FieldBase;
   std::vector<T> data;
-  void resize(std::size_t n) override { data.resize(n); }
+  void resize(std::size_t n) override { data.resize(n, zero_value<T>()); }
   void permute(const std::vector<Index>& order) override {
     std::vector<T> out(order.size());
     for (std::size_t k = 0; k < order.size(); ++k)

@@ -81,6 +81,24 @@ TEST(Checkpoint, ResumeAfterSigkillMatchesAnUninterruptedRun) {
   EXPECT_LE(checkpoint_count(part), 2u);  // the last two are kept
 }
 
+TEST(Checkpoint, DemContactHistorySurvivesSigkillAndResume) {
+  TempDir tmp;
+  const std::string cfg = std::string(UPM_CONFIG_DIR) + "/granular_collapse.json";
+  const std::string args =
+      " --set /spacing=0.01 --set /time/end=0.3 --set /output/interval=0.02"
+      " --set /output/checkpoint_interval=0.04";
+  const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
+  ASSERT_EQ(run_engine("--config " + cfg + args + " --out " + full.string()).code, 0);
+  run_and_kill("--config " + cfg + args + " --out " + part.string(), SIGKILL,
+               [&] { return checkpoint_count(part) >= 2; });
+  ASSERT_FALSE(fs::exists(part / "summary.json"));
+  ASSERT_EQ(run_engine("--resume " + part.string()).code, 0);
+  const auto fa = files_of(full), fb = files_of(part);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (std::size_t k = 0; k < fa.size(); ++k)
+    ASSERT_EQ(read_file(fa[k]), read_file(fb[k])) << fa[k];
+}
+
 TEST(Checkpoint, SigtermWritesACheckpointToResumeFrom) {
   TempDir tmp;
   const fs::path full = tmp.path() / "full", part = tmp.path() / "part";

@@ -276,3 +276,61 @@ TEST(BlockOnIncline, SlidesAboveWithCoulombAcceleration) {
 
 }  // namespace
 }  // namespace upm::test
+
+namespace upm::test {
+namespace {
+
+// A grain resting on the vertex between two collinear polyline segments carries one contact,
+// like a grain on a segment's interior: the same equilibrium overlap.
+TEST(DemWalls, VertexContactIsNotCountedTwice) {
+  const double R = 0.005;
+  auto settle = [&](double x) {
+    Json doc = grain_scene(2, R, 0.3, 0.2, Json::array(), 0.3, -9.81);
+    doc["sets"]["walls"] = {{"density", 1000.0},
+                            {"polylines", {{{"points", {{-0.2, 0.0}, {0.0, 0.0}, {0.2, 0.0}}}}}}};
+    doc["sets"]["grains"]["points"] = {{{"position", {x, R}}}};
+    auto sim = make_sim<2>(doc);
+    sim->run();
+    return R - sim->scene().find("grains")->position()[0].y();
+  };
+  const double on_vertex = settle(0.0), on_face = settle(0.1);
+  std::cout << "overlap on a vertex " << on_vertex << " m, on a face " << on_face << " m\n";
+  EXPECT_GT(on_face, 0.0);
+  EXPECT_NEAR(on_vertex, on_face, 1e-3 * on_face);
+}
+
+// configs/granular_collapse.json as shipped: stable, at rest at the end, inside the tank.
+TEST(GranularCollapse, RunsStableToRest) {
+  const Registry& reg = modules::registry();
+  Simulation<2> sim(
+      build_scene<2>(resolve_config(load_shipped("granular_collapse.json"), reg), reg), {});
+  const auto report = sim.run();
+  const auto& g = *sim.scene().find("grains");
+  double runout = 0, top = 0;
+  std::vector<double> xs;
+  for (const auto& x : g.position()) {
+    EXPECT_TRUE(x.x() > 0 && x.x() < 1.5 && x.y() > 0) << x.transpose();
+    runout = std::max(runout, x.x() + 0.0025);
+    top = std::max(top, x.y() + 0.0025);
+    xs.push_back(x.x() + 0.0025);
+  }
+  std::sort(xs.begin(), xs.end());
+  const double front99 = xs[xs.size() * 99 / 100];  // the deposit, without lone rolling grains
+  std::cout << "granular collapse: 99 % of the grains within x = " << front99 << " m\n";
+  const auto& b = report.summary["budget"];
+  const double released =
+      b["start"]["potential"].get<double>() - b["end"]["potential"].get<double>();
+  std::cout << "granular collapse: run-out " << runout << " m (initial width 0.2 m, height 0.4 m), "
+            << "final height " << top << " m, kinetic energy at the end "
+            << b["end"]["kinetic"].get<double>() << " J/m of " << released
+            << " J/m released, contacts per particle "
+            << report.summary["contacts_per_particle"].get<double>() << "\n";
+  EXPECT_GT(released, 0.0);
+  EXPECT_LT(b["end"]["kinetic"].get<double>(), 1e-3 * released);  // at rest
+  EXPECT_GT(runout, 0.3);                                         // it collapsed and spread
+  EXPECT_LT(top, 0.4);
+  EXPECT_GT(report.summary["contacts_per_particle"].get<double>(), 1.5);
+}
+
+}  // namespace
+}  // namespace upm::test
