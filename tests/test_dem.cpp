@@ -334,3 +334,36 @@ TEST(GranularCollapse, RunsStableToRest) {
 
 }  // namespace
 }  // namespace upm::test
+
+namespace upm::test {
+namespace {
+
+// Rolling resistance: a sphere rolling on a floor decelerates at (5/7) mu_r g (I = 2/5 m R^2)
+// and comes to rest.
+TEST(RollingFriction, DeceleratesAtTheConstantTorqueRate) {
+  const double R = 0.005, g = 9.81, mu_r = 0.1, v0 = 0.2;
+  Json pts = Json::array({{{"position", {-0.1, 0.9999 * R}}, {"velocity", {v0, 0.0}}}});
+  const double a = 5.0 / 7.0 * mu_r * g, t_stop = v0 / a;
+  Json doc = grain_scene(2, R, 0.5, 0.5, pts, t_stop + 0.1, -g);
+  for (auto& it : doc["modules"]["dem"]["hertz_mindlin"]["interactions"])
+    it["rolling_friction"] = mu_r;
+  auto sim = make_sim<2>(doc);
+  auto& grains = *sim->scene().find("grains");
+  (*grains.angular_velocity)[0][0] = -v0 / R;  // rolling
+  std::vector<std::pair<double, double>> vx;
+  sim->after_step = [&](const Scene<2>& sc) {
+    vx.emplace_back(sc.time, sc.find("grains")->velocity()[0].x());
+  };
+  sim->run();
+  double st = 0, sv = 0, stt = 0, stv = 0, n = 0;  // slope over the middle of the roll
+  for (const auto& [t, v] : vx)
+    if (t > 0.2 * t_stop && t < 0.8 * t_stop) st += t, sv += v, stt += t * t, stv += t * v, n += 1;
+  const double slope = (n * stv - st * sv) / (n * stt - st * st);
+  std::cout << "rolling friction: deceleration " << -slope << " (" << a << "), final speed "
+            << grains.velocity()[0].x() << "\n";
+  EXPECT_NEAR(-slope, a, 0.01 * a);
+  EXPECT_LT(std::abs(grains.velocity()[0].x()), 1e-3 * v0);
+}
+
+}  // namespace
+}  // namespace upm::test

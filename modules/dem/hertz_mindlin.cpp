@@ -107,7 +107,13 @@ Json HertzMindlin<D>::parameters(int) {
        {"friction", schema::number({.doc = "Coulomb friction coefficient mu", .min = 0.0}), true},
        {"restitution",
         schema::number({.doc = "normal coefficient of restitution e", .gt = 0.0, .max = 1.0}),
-        true}});
+        true},
+       {"rolling_friction",
+        schema::number({.doc = "rolling resistance mu_r: a torque mu_r R* F_n against the "
+                               "relative spin (constant directional torque, Zhou et al. 1999); "
+                               "not in the paper, 0 = off",
+                        .def = 0.0,
+                        .min = 0.0})}});
   return schema::object(
       "Hertz-Mindlin DEM contacts with friction and rotation",
       {{"materials", schema::object("materials by particle set", mats), true},
@@ -183,6 +189,7 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
     law.friction = it["friction"].get<double>();
     law.restitution = it["restitution"].get<double>();
     law.beta = beta_for_restitution(law.restitution);
+    law.rolling = it["rolling_friction"].get<double>();
     laws_[a * n_mat_ + b] = laws_[b * n_mat_ + a] = law;
     given[a * n_mat_ + b] = given[b * n_mat_ + a] = true;
   }
@@ -328,7 +335,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
         // One contact: n points from the partner to i, vc is i's contact-point velocity
         // relative to the partner's.
         auto contact = [&](std::int64_t key, const V& nrm, double delta, const V& vc, double m_star,
-                           double r_star, const PairLaw& law, double share) {
+                           double r_star, const PairLaw& law, double share, const R& spin) {
           const double sqrt_rd = std::sqrt(r_star * delta);
           const double kn = 4.0 / 3.0 * law.E_star * sqrt_rd;
           const double sn = 2.0 * law.E_star * sqrt_rd, st = 8.0 * law.G_star * sqrt_rd;
@@ -365,6 +372,13 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
             torque[0] += -r * (nrm.x() * ft.y() - nrm.y() * ft.x());
           else
             torque += -r * nrm.cross(ft);
+          if (law.rolling > 0) {  // rolling resistance, never reversing the relative spin
+            const double spin_norm = spin.norm();
+            if (spin_norm > 0) {
+              const double cap = inertia_factor * m_star * spin_norm / std::max(dt, 1e-300);
+              torque -= std::min(law.rolling * r_star * fn, cap) * spin / spin_norm;
+            }
+          }
           elastic += share * (0.4 * kn * delta * delta + 0.5 * st * xi.squaredNorm());
           if (delta > max_overlap_ * r) overlap.store(true, std::memory_order_relaxed);
           ++local_contacts;
@@ -396,7 +410,8 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
                 const V vc = v[i] - vb[j] - r * spin_cross_n(w[i] + wb[j], nrm);
                 const double mj = mb[j] * B.mass_factor;
                 const std::int64_t key = (static_cast<std::int64_t>(B.scene_index) << 40) | idb[j];
-                contact(key, nrm, 2 * r - dist, vc, mi * mj / (mi + mj), 0.5 * r, lw, 0.5);
+                contact(key, nrm, 2 * r - dist, vc, mi * mj / (mi + mj), 0.5 * r, lw, 0.5,
+                        w[i] - wb[j]);
               });
         }
 
@@ -415,7 +430,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
             if (ntouched < 8) touched[ntouched++] = s.index;
             const Vec<2> nrm = d / dist;
             contact(-1 - 2 * static_cast<std::int64_t>(s.index), nrm, r - dist,
-                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0);
+                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i]);
           }
           for (std::size_t k = 0; k < vertices_.size(); ++k) {
             const Vec<2> d = x[i] - vertices_[k];
@@ -428,7 +443,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
             if (face) continue;
             const Vec<2> nrm = d / dist;
             contact(-2 - 2 * static_cast<std::int64_t>(k), nrm, r - dist,
-                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0);
+                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i]);
           }
         } else {
           for (const auto& f : faces_) {
@@ -443,7 +458,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
             V nrm = V::Zero();
             nrm[ax] = low ? 1.0 : -1.0;
             contact(-1 - 2 * static_cast<std::int64_t>(f.index + 64 * f.object), nrm, r - dist,
-                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0);
+                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i]);
           }
         }
         acc[i] = force / mi;
