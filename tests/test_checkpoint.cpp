@@ -38,6 +38,15 @@ void expect_same_frames(const fs::path& a, const fs::path& b) {
   EXPECT_EQ(read_file(a / "fluid.pvd"), read_file(b / "fluid.pvd"));
 }
 
+void expect_same_frames_of(const fs::path& a, const fs::path& b, const std::string& set) {
+  const auto fa = files_of(a / set), fb = files_of(b / set);
+  ASSERT_EQ(fa.size(), fb.size());
+  ASSERT_GT(fa.size(), 2u);
+  for (std::size_t k = 0; k < fa.size(); ++k)
+    ASSERT_EQ(read_file(fa[k]), read_file(fb[k])) << fa[k];
+  EXPECT_EQ(read_file(a / (set + ".pvd")), read_file(b / (set + ".pvd")));
+}
+
 // Starts the engine in the background and kills it with `sig` once `ready` holds.
 void run_and_kill(const std::string& args, int sig, const std::function<bool()>& ready) {
   const std::string cmd = std::string(UPM_ENGINE_EXE) + " " + args + " > /dev/null 2>&1 & echo $!";
@@ -99,6 +108,32 @@ TEST(Checkpoint, DemContactHistorySurvivesSigkillAndResume) {
     ASSERT_EQ(read_file(fa[k]), read_file(fb[k])) << fa[k];
 }
 
+// A rigid clump: its body state and trajectory rows survive a kill and resume.
+TEST(Checkpoint, RigidBodySurvivesSigkillAndResume) {
+  TempDir tmp;
+  const std::string cfg = std::string(UPM_CONFIG_DIR) + "/granular_collapse.json";
+  const std::string args =
+      " --set /spacing=0.01 --set /time/end=0.4 --set /output/interval=0.02"
+      " --set /output/checkpoint_interval=0.04 --set /domain/min/0=-1"
+      " --set /sets/grains/blocks/0/max/1=0.1"
+      " --set '/sets/grains/rigid={\"translation\":\"free\",\"rotation\":true}'"
+      " --set '/gravity=[3,-9.81]'";
+  const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
+  auto r = run_engine("--config " + cfg + args + " --out " + full.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  run_and_kill("--config " + cfg + args + " --out " + part.string(), SIGKILL,
+               [&] { return checkpoint_count(part) >= 2; });
+  ASSERT_FALSE(fs::exists(part / "summary.json"));
+  ASSERT_EQ(run_engine("--resume " + part.string()).code, 0);
+  expect_same_frames_of(full, part, "grains");
+  const std::string csv = read_file(full / "grains_trajectory.csv");
+  EXPECT_EQ(csv, read_file(part / "grains_trajectory.csv"));
+  // A header and one row per frame: t = 0, 0.02, ..., 0.4.
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 22);
+  EXPECT_EQ(
+      csv.rfind("time_s,x_m,y_m,vx_m_per_s,vy_m_per_s,fx_N,fy_N,angle_rad,omega_rad_per_s", 0), 0u);
+}
+
 TEST(Checkpoint, SigtermWritesACheckpointToResumeFrom) {
   TempDir tmp;
   const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
@@ -152,6 +187,60 @@ TEST(Checkpoint, BadCheckpointsAreClearErrors) {
   r = run_engine("--resume " + run.string());
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("not a UPM checkpoint"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace upm::test
+
+namespace upm::test {
+namespace {
+
+// Every shipped scene, at reduced size: 1 and 2 threads give identical frames.
+TEST(Determinism, EveryShippedSceneIsThreadCountIndependent) {
+  const std::vector<std::pair<std::string, std::string>> scenes = {
+      {"ballistic.json", ""},
+      {"hydrostatic.json", " --set /spacing=0.02 --set /time/end=0.2"},
+      {"dam_break.json", " --set /spacing=0.0028575 --set /time/end=0.1"},
+      {"granular_collapse.json", " --set /spacing=0.01 --set /time/end=0.1"},
+  };
+  for (const auto& [name, args] : scenes) {
+    TempDir tmp;
+    const std::string cfg = std::string(UPM_CONFIG_DIR) + "/" + name;
+    for (const int t : {1, 2})
+      ASSERT_EQ(run_engine("--config " + cfg + args + " --threads " + std::to_string(t) +
+                           " --out " + tmp.str(std::to_string(t)))
+                    .code,
+                0)
+          << name;
+    const auto fa = files_of(tmp.path() / "1"), fb = files_of(tmp.path() / "2");
+    ASSERT_EQ(fa.size(), fb.size()) << name;
+    for (std::size_t k = 0; k < fa.size(); ++k)
+      ASSERT_EQ(read_file(fa[k]), read_file(fb[k])) << name << " " << fa[k];
+  }
+  // Every shipped scene is covered.
+  std::size_t shipped = 0;
+  for (const auto& e : fs::directory_iterator(UPM_CONFIG_DIR))
+    shipped += e.path().extension() == ".json";
+  EXPECT_EQ(shipped, scenes.size());
+}
+
+// The output directory vanishing during the run stops it with a clear message (exit 1).
+TEST(OutputFailure, VanishedOutputDirectoryStopsTheRun) {
+  TempDir tmp;
+  const fs::path out = tmp.path() / "run";
+  const std::string cmd = std::string(UPM_ENGINE_EXE) + " --config " + kBallistic +
+                          " --set /time/dt_max=1e-6 --set /time/end=2 --out " + out.string() +
+                          " > " + tmp.str("log") +
+                          " 2>&1 & pid=$!; "
+                          "while [ ! -f " +
+                          (out / "fluid.pvd").string() +
+                          " ]; do sleep 0.01; done; "
+                          "sleep 0.2; rm -rf " +
+                          out.string() + "; wait $pid; echo $? > " + tmp.str("rc");
+  ASSERT_EQ(std::system(("bash -c '" + cmd + "'").c_str()), 0);
+  EXPECT_EQ(read_file(tmp.path() / "rc"), "1\n");
+  const std::string log = read_file(tmp.path() / "log");
+  EXPECT_NE(log.find("error: output failed"), std::string::npos) << log;
 }
 
 }  // namespace
