@@ -116,10 +116,45 @@ class LeapfrogKDK {
   void drift_rigid(ParticleSet<D>& s, double dt) {
     RigidBody<D>& b = s.rigid;
     b.V += 0.5 * dt * b.A;
-    b.Omega += 0.5 * dt * b.Alpha;
+    if constexpr (D == 2) {
+      b.Omega += 0.5 * dt * b.Alpha;
+      b.angle += dt * b.Omega[0];
+    } else if (b.rotate) {  // L is kicked; the orientation turns by Omega dt
+      b.L += 0.5 * dt * b.T;
+      b.Omega = omega_from_L(b);
+      const Eigen::Quaterniond q(b.q[0], b.q[1], b.q[2], b.q[3]);
+      const double angle = b.Omega.norm() * dt;
+      Eigen::Quaterniond turn = Eigen::Quaterniond::Identity();
+      if (angle > 0) turn = Eigen::AngleAxisd(angle, b.Omega.normalized());
+      const Eigen::Quaterniond qn = (turn * q).normalized();
+      b.q = {qn.w(), qn.x(), qn.y(), qn.z()};
+      b.Omega = omega_from_L(b);
+    }
     b.X += dt * b.V;
-    if constexpr (D == 2) b.angle += dt * b.Omega[0];
     place_rigid(s);
+  }
+
+  static Eigen::Matrix<double, D, D> rotation(const RigidBody<D>& b) {
+    Eigen::Matrix<double, D, D> rot = Eigen::Matrix<double, D, D>::Identity();
+    if constexpr (D == 2) {
+      const double c = std::cos(b.angle), sn = std::sin(b.angle);
+      rot << c, -sn, sn, c;
+    } else {
+      rot = Eigen::Quaterniond(b.q[0], b.q[1], b.q[2], b.q[3]).toRotationMatrix();
+    }
+    return rot;
+  }
+
+  // 3D: Omega = I_world^-1 L, I_world = R I_body R^T.
+  static Rot<D> omega_from_L(const RigidBody<D>& b) {
+    if constexpr (D == 3) {
+      const Eigen::Matrix3d Ib =
+          Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(b.inertia_body.data());
+      const Eigen::Matrix3d R = rotation(b);
+      return (R * Ib * R.transpose()).ldlt().solve(b.L);
+    } else {
+      return b.Omega;
+    }
   }
 
   void place_rigid(ParticleSet<D>& s) {
@@ -127,11 +162,7 @@ class LeapfrogKDK {
     auto& x = s.position();
     auto& v = s.velocity();
     const auto& off = *b.offset;
-    Eigen::Matrix<double, D, D> rot = Eigen::Matrix<double, D, D>::Identity();
-    if constexpr (D == 2) {
-      const double c = std::cos(b.angle), sn = std::sin(b.angle);
-      rot << c, -sn, sn, c;
-    }
+    const Eigen::Matrix<double, D, D> rot = rotation(b);
     for (std::size_t i = 0; i < s.size(); ++i) {
       x[i] = b.X + rot * off[i];
       v[i] = b.V + spin_cross(b.Omega, x[i] - b.X);
@@ -161,6 +192,34 @@ class LeapfrogKDK {
       b.inertia = deterministic_sum(s.size(), [&](std::size_t i) {
         return m[i] * (x[i] - b.X).squaredNorm() + (inertia ? (*inertia)[i] : 0.0);
       });
+      if constexpr (D == 3)  // I = sum m (|r|^2 1 - r r^T) + the particles' own (2/5 m r^2) 1
+        for (int p = 0; p < 3; ++p)
+          for (int c = 0; c < 3; ++c)
+            b.inertia_body[3 * p + c] = deterministic_sum(s.size(), [&](std::size_t i) {
+              const Vec<D> r = x[i] - b.X;
+              const double diag = p == c ? r.squaredNorm() : 0.0;
+              return m[i] * (diag - r[p] * r[c]) + (p == c && inertia ? (*inertia)[i] : 0.0);
+            });
+      // The body's initial spin from the particles' velocities and spins.
+      const auto& v = s.velocity();
+      const auto* w = s.angular_velocity;
+      if constexpr (D == 2) {
+        const double Lz = deterministic_sum(s.size(), [&](std::size_t i) {
+          const Vec<D> r = x[i] - b.X, u = v[i] - b.V;
+          return m[i] * (r.x() * u.y() - r.y() * u.x()) +
+                 (inertia && w ? (*inertia)[i] * (*w)[i][0] : 0.0);
+        });
+        b.Omega[0] = b.rotate ? Lz / b.inertia : 0.0;
+      } else {
+        for (int d = 0; d < 3; ++d)
+          b.L[d] = deterministic_sum(s.size(), [&](std::size_t i) {
+            const Vec<D> r = x[i] - b.X;
+            return r.cross(m[i] * (v[i] - b.V))[d] +
+                   (inertia && w ? (*inertia)[i] * (*w)[i][d] : 0.0);
+          });
+        if (!b.rotate) b.L.setZero();
+        b.Omega = omega_from_L(b);
+      }
       b.initialised = true;
     }
     Vec<D> F;
@@ -180,10 +239,22 @@ class LeapfrogKDK {
           return m[i] * (r.x() * a[i].y() - r.y() * a[i].x()) + own;
         });
         b.Alpha[0] = T / b.inertia;
+      } else {
+        const auto* alpha = s.angular_acceleration;
+        for (int d = 0; d < 3; ++d)
+          b.T[d] = deterministic_sum(s.size(), [&](std::size_t i) {
+            const Vec<D> tq = (x[i] - b.X).cross(m[i] * a[i]);
+            return tq[d] + ((inertia && alpha) ? (*inertia)[i] * (*alpha)[i][d] : 0.0);
+          });
       }
     }
     b.V += 0.5 * dt * b.A;
-    b.Omega += 0.5 * dt * b.Alpha;
+    if constexpr (D == 2) {
+      b.Omega += 0.5 * dt * b.Alpha;
+    } else if (b.rotate) {
+      b.L += 0.5 * dt * b.T;
+      b.Omega = omega_from_L(b);
+    }
     place_rigid(s);
   }
 };

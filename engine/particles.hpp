@@ -68,7 +68,7 @@ class Field final : public FieldBase {
 };
 
 // A set that moves as one rigid body (a clump): mass, centre of mass and inertia from its
-// particles; translation restricted to some axes, rotation optional (2D only for now).
+// particles; translation restricted to some axes, rotation optional.
 template <int D>
 struct RigidBody {
   bool enabled = false;
@@ -78,6 +78,11 @@ struct RigidBody {
   double angle = 0;              // 2D
   Vec<D> X = Vec<D>::Zero(), V = Vec<D>::Zero(), A = Vec<D>::Zero(), F = Vec<D>::Zero();
   Rot<D> Omega = Rot<D>::Zero(), Alpha = Rot<D>::Zero();
+  // 3D rotation: orientation (w, x, y, z), angular momentum L and torque T in the world frame,
+  // the inertia tensor in the body frame (row-major).
+  std::array<double, 4> q{1, 0, 0, 0};
+  Rot<D> L = Rot<D>::Zero(), T = Rot<D>::Zero();
+  std::array<double, 9> inertia_body{};
   std::vector<Vec<D>>* offset = nullptr;  // each particle's position in the body frame
   bool initialised = false;               // inertia computed (after the modules' set-up)
 };

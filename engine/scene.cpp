@@ -47,11 +47,10 @@ Json set_schema(int dim, const SetName& set) {
       {"points", schema::array(single, "single particles")}};
   if (set.kind == SetKind::Solid)
     props.push_back(
-        {"rigid",
-         schema::object("the whole set moves as one rigid body (a clump)",
-                        {{"translation", schema::string("allowed translation", "free",
-                                                        {"free", "vertical", "none"})},
-                         {"rotation", schema::boolean("may rotate (2D only for now)", true)}})});
+        {"rigid", schema::object("the whole set moves as one rigid body (a clump)",
+                                 {{"translation", schema::string("allowed translation", "free",
+                                                                 {"free", "vertical", "none"})},
+                                  {"rotation", schema::boolean("may rotate", true)}})});
   if (set.kind == SetKind::Wall) {
     props.push_back({"layers", schema::integer({.doc = "wall thickness in particle layers (must "
                                                        "cover the kernel support)",
@@ -455,9 +454,6 @@ std::unique_ptr<Scene<D>> build_scene(const Json& cfg, const Registry& registry)
       for (int d = 0; d < D; ++d)
         body.translate[d] = tr == "free" || (tr == "vertical" && d == D - 1);
       body.rotate = rb["rotation"].get<bool>();
-      if (D == 3 && body.rotate)
-        throw ConfigError(std::string("/sets/") + s.name + "/rigid/rotation",
-                          "rotating rigid bodies are 2D only for now; set false");
       body.offset = &sc->sets.back()->template add<Vec<D>>("body_offset", false);
     }
     const ParticleSet<D>* w = nullptr;

@@ -214,11 +214,20 @@ Json Simulation<D>::rigid_state() const {
   for (const auto& s : scene_->sets) {
     const RigidBody<D>& b = s->rigid;
     if (!b.enabled) continue;
-    out[s->name()] = {{"X", vec(b.X)},         {"V", vec(b.V)},
-                      {"A", vec(b.A)},         {"F", vec(b.F)},
-                      {"Omega", vec(b.Omega)}, {"Alpha", vec(b.Alpha)},
-                      {"angle", b.angle},      {"mass", b.mass},
-                      {"inertia", b.inertia},  {"initialised", b.initialised}};
+    out[s->name()] = {{"X", vec(b.X)},
+                      {"V", vec(b.V)},
+                      {"A", vec(b.A)},
+                      {"F", vec(b.F)},
+                      {"Omega", vec(b.Omega)},
+                      {"Alpha", vec(b.Alpha)},
+                      {"angle", b.angle},
+                      {"mass", b.mass},
+                      {"inertia", b.inertia},
+                      {"q", b.q},
+                      {"L", vec(b.L)},
+                      {"T", vec(b.T)},
+                      {"inertia_body", b.inertia_body},
+                      {"initialised", b.initialised}};
   }
   return out;
 }
@@ -242,6 +251,10 @@ void Simulation<D>::load_rigid_state(const Json& j) {
     b.angle = r.at("angle").get<double>();
     b.mass = r.at("mass").get<double>();
     b.inertia = r.at("inertia").get<double>();
+    b.q = r.at("q").get<std::array<double, 4>>();
+    vec(r.at("L"), b.L);
+    vec(r.at("T"), b.T);
+    b.inertia_body = r.at("inertia_body").get<std::array<double, 9>>();
     b.initialised = r.at("initialised").get<bool>();
   }
 }
@@ -260,8 +273,15 @@ void Simulation<D>::record_trajectories() {
       row.push_back(b.V[d]);
     for (int d = 0; d < D; ++d)
       row.push_back(b.F[d]);
-    row.push_back(b.angle);
-    row.push_back(b.Omega[0]);
+    if constexpr (D == 2) {
+      row.push_back(b.angle);
+      row.push_back(b.Omega[0]);
+    } else {
+      for (double c : b.q)
+        row.push_back(c);
+      for (int d = 0; d < 3; ++d)
+        row.push_back(b.Omega[d]);
+    }
     Json& rows = st_.trajectories[s->name()];
     if (!rows.is_array()) rows = Json::array();
     rows.push_back(row);
@@ -271,7 +291,9 @@ void Simulation<D>::record_trajectories() {
     for (const char* q : {"", "v", "f"})
       for (int d = 0; d < D; ++d)
         csv << "," << q << axes[d] << (q[0] == 'f' ? "_N" : q[0] == 'v' ? "_m_per_s" : "_m");
-    csv << ",angle_rad,omega_rad_per_s\n" << std::setprecision(10);
+    csv << (D == 2 ? ",angle_rad,omega_rad_per_s\n"
+                   : ",qw,qx,qy,qz,wx_rad_per_s,wy_rad_per_s,wz_rad_per_s\n")
+        << std::setprecision(10);
     for (const auto& r : rows) {
       for (std::size_t k = 0; k < r.size(); ++k)
         csv << (k ? "," : "") << r[k].get<double>();

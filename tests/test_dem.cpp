@@ -2,8 +2,10 @@
 // calibrated restitution.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include "dam_break.hpp"  // read_reference
 #include "engine/simulation.hpp"
+
 #include "modules/dem/hertz_mindlin.hpp"
 
 namespace upm::test {
@@ -363,6 +365,75 @@ TEST(RollingFriction, DeceleratesAtTheConstantTorqueRate) {
             << grains.velocity()[0].x() << "\n";
   EXPECT_NEAR(-slope, a, 0.01 * a);
   EXPECT_LT(std::abs(grains.velocity()[0].x()), 1e-3 * v0);
+}
+
+}  // namespace
+}  // namespace upm::test
+
+namespace upm::test {
+namespace {
+
+// 3D: a rotating clump (4 x 4 x 2 grains) slides flat down a tilted floor at g (sin a - mu cos a),
+// and a free spinning clump keeps its angular momentum and shape.
+TEST(Clump3D, SlidesOnAnInclineWithRotationFree) {
+  const double R = 0.005, g = 9.81, deg = 40, a = deg * std::numbers::pi / 180, mu = 0.5;
+  Json doc = grain_scene(3, R, mu, 0.5, Json::array(), 0.3, -g);
+  doc["gravity"] = {g * std::sin(a), 0.0, -g * std::cos(a)};
+  doc["sets"]["grains"].erase("points");
+  doc["sets"]["grains"]["blocks"] = {{{"min", {-0.18, -0.02, 0.0}}, {"max", {-0.14, 0.02, 0.02}}}};
+  doc["sets"]["grains"]["rigid"] = Json::object();
+  doc["time"]["cfl"] = 0.05;
+  auto sim = make_sim<3>(doc);
+  std::vector<std::pair<double, double>> vx;
+  sim->after_step = [&](const Scene<3>& sc) {
+    vx.emplace_back(sc.time, sc.find("grains")->rigid.V.x());
+  };
+  sim->run();
+  double st = 0, sv = 0, stt = 0, stv = 0, n = 0;
+  for (const auto& [t, v] : vx)
+    if (t >= 0.1) st += t, sv += v, stt += t * t, stv += t * v, n += 1;
+  const double slope = (n * stv - st * sv) / (n * stt - st * st);
+  const double expected = g * (std::sin(a) - mu * std::cos(a));
+  const auto& b = sim->scene().find("grains")->rigid;
+  std::cout << "3D clump at 40 deg: acceleration " << slope << " (" << expected
+            << "), q = " << b.q[0] << " " << b.q[1] << " " << b.q[2] << " " << b.q[3] << "\n";
+  EXPECT_NEAR(slope, expected, 0.01 * expected);
+  EXPECT_GT(b.q[0], 0.9999);  // it did not tip
+}
+
+TEST(Clump3D, FreeRotationKeepsAngularMomentumAndShape) {
+  const double R = 0.005;
+  Json doc = grain_scene(3, R, 0.3, 0.5, Json::array(), 0.5, 0.0);
+  doc["sets"]["grains"].erase("points");
+  doc["sets"]["grains"]["blocks"] = {{{"min", {-0.02, -0.01, 0.2}}, {"max", {0.02, 0.01, 0.23}}}};
+  doc["sets"]["grains"]["rigid"] = Json::object();
+  auto sim = make_sim<3>(doc);
+  auto& grains = *sim->scene().find("grains");
+  // Spin about a tilted axis through the centre (x = 0, y = 0, z = 0.215): v = w x r.
+  const Vec<3> w0(1.0, 2.0, 3.0), c(0.0, 0.0, 0.215);
+  for (std::size_t i = 0; i < grains.size(); ++i)
+    grains.velocity()[i] = w0.cross(grains.position()[i] - c);
+  double L0 = -1, E0 = -1;
+  Vec<3> Lvec0 = Vec<3>::Zero();
+  sim->after_step = [&](const Scene<3>& sc) {
+    const auto& b = sc.find("grains")->rigid;
+    if (L0 < 0) L0 = b.L.norm(), E0 = 0.5 * b.Omega.dot(b.L), Lvec0 = b.L;
+  };
+  sim->run();
+  const auto& b = grains.rigid;
+  // L (a vector, in the world frame) and the rotational energy are invariants of torque-free
+  // motion; the leapfrog keeps L exactly and the energy to its order.
+  const double E1 = 0.5 * b.Omega.dot(b.L);
+  std::cout << "free clump: L " << b.L.transpose() << " (" << Lvec0.transpose() << "), energy "
+            << E1 << " (" << E0 << "), turned by " << 2 * std::acos(std::min(1.0, b.q[0]))
+            << " rad\n";
+  EXPECT_GT(L0, 0.0);
+  EXPECT_LT((b.L - Lvec0).norm(), 1e-12 * L0);
+  EXPECT_NEAR(E1, E0, 1e-3 * E0);
+  EXPECT_GT(2 * std::acos(std::min(1.0, b.q[0])), 0.5);  // it really turned
+  // Rigid: the particle distances to the centre are unchanged.
+  for (std::size_t i = 0; i < grains.size(); ++i)
+    EXPECT_NEAR((grains.position()[i] - b.X).norm(), (*b.offset)[i].norm(), 1e-12);
 }
 
 }  // namespace
