@@ -14,6 +14,13 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 # IEEE semantics are kept on purpose (the run-time guards test for NaN/Inf): never -ffast-math.
 add_compile_options(-Wall -Wextra -fno-math-errno)
 
+# Sanitizer builds: -DUPM_SANITIZE=address,undefined or -DUPM_SANITIZE=thread (see README).
+set(UPM_SANITIZE "" CACHE STRING "Sanitizers to build with (address,undefined | thread)")
+if(UPM_SANITIZE)
+  add_compile_options(-fsanitize=${UPM_SANITIZE} -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${UPM_SANITIZE})
+endif()
+
 find_package(TBB REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel CommonMisc IOXML IOXMLParser)
