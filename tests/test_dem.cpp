@@ -438,3 +438,29 @@ TEST(Clump3D, FreeRotationKeepsAngularMomentumAndShape) {
 
 }  // namespace
 }  // namespace upm::test
+
+namespace upm::test {
+namespace {
+
+// Grains generated overlapping stop the run at once, naming both.
+TEST(DemGuards, OverlapBeyondTheLimitNamesBothParticles) {
+  const double R = 0.005;
+  Json pts = Json::array({{{"position", {0.0, 0.1}}}, {{"position", {1.6 * R, 0.1}}}});
+  auto sim = make_sim<2>(grain_scene(2, R, 0.3, 0.5, pts, 0.01, 0.0));
+  try {
+    sim->run();
+    FAIL() << "no error";
+  } catch (const RunError& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(e.module(), "dem/hertz_mindlin");
+    EXPECT_TRUE(e.particle() == 0 || e.particle() == 1);
+    EXPECT_EQ(e.set, "grains");
+    EXPECT_NE(
+        what.find("0.4 r with particle " + std::to_string(1 - e.particle()) + " of set grains"),
+        std::string::npos)
+        << what;
+  }
+}
+
+}  // namespace
+}  // namespace upm::test

@@ -319,6 +319,8 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
     const auto& old = *A.contacts;
     A.next.resize(n);
     A.elastic.resize(n);
+    A.deepest.resize(n);
+    A.deepest_key.resize(n);
     const std::size_t wall_mat = n_mat_ - 1;
 
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& rg) {
@@ -327,7 +329,8 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
         const double mi = m[i] * A.mass_factor;  // the 3D contact law's mass
         V force = V::Zero();
         R torque = R::Zero();
-        double elastic = 0;
+        double elastic = 0, deepest = 0;
+        std::int64_t deepest_key = 0;
         ContactList<D>& out = A.next[i];
         out.count = 0;
         const ContactList<D>& prev = old[i];
@@ -380,6 +383,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
             }
           }
           elastic += share * (0.4 * kn * delta * delta + 0.5 * st * xi.squaredNorm());
+          if (delta > deepest) deepest = delta, deepest_key = key;
           if (delta > max_overlap_ * r) overlap.store(true, std::memory_order_relaxed);
           ++local_contacts;
         };
@@ -464,6 +468,8 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
         acc[i] = force / mi;
         alpha[i] = torque / (inertia_factor * mi);
         A.elastic[i] = elastic / thickness_;
+        A.deepest[i] = deepest;
+        A.deepest_key[i] = deepest_key;
       }
       contacts.fetch_add(local_contacts, std::memory_order_relaxed);
     });
@@ -482,24 +488,22 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
     // Name the deepest pair.
     double worst = 0;
     Id who = -1;
+    std::int64_t key = 0;
     std::string set;
-    for (const auto& A : solids_) {
-      const auto& x = A.set->position();
-      for (std::size_t b = 0; b < solids_.size(); ++b)
-        for (std::size_t i = 0; i < A.set->size(); ++i)
-          sc.grid.for_each_neighbour(x[i], sc.binned[solids_[b].scene_index],
-                                     solids_[b].set->position(), 2 * radius_,
-                                     [&](Index, const V&, double r2) {
-                                       const double dlt = 2 * radius_ - std::sqrt(r2);
-                                       if (r2 > 0 && dlt > worst)
-                                         worst = dlt, who = A.set->id()[i], set = A.set->name();
-                                     });
-    }
+    for (const auto& A : solids_)
+      for (std::size_t i = 0; i < A.set->size(); ++i)
+        if (A.deepest[i] > worst)
+          worst = A.deepest[i], who = A.set->id()[i], key = A.deepest_key[i], set = A.set->name();
     std::ostringstream os;
-    os << "contact overlap " << (worst > 0 ? worst / radius_ : max_overlap_)
-       << " r exceeds /modules/dem/hertz_mindlin/max_overlap = " << max_overlap_
-       << ": the contact is too stiff for the step or the particles were generated overlapping; "
-          "reduce /time/cfl";
+    os << "contact overlap " << worst / radius_ << " r with ";
+    if (key >= 0)
+      os << "particle " << (key & ((std::int64_t{1} << 40) - 1)) << " of set "
+         << sc.sets[static_cast<std::size_t>(key >> 40)]->name();
+    else
+      os << "a wall";
+    os << " exceeds /modules/dem/hertz_mindlin/max_overlap = " << max_overlap_
+       << " r: the contact is too stiff for the step or the particles were generated "
+          "overlapping; reduce /time/cfl";
     RunError e("dem/hertz_mindlin", who, os.str());
     e.set = set;
     throw e;

@@ -111,6 +111,8 @@ class HertzMindlin final : public Module<D> {
     std::vector<ContactList<D>>* contacts;
     std::vector<ContactList<D>> next;  // double buffer
     std::vector<double> elastic;       // per-particle share of the elastic energy
+    std::vector<double> deepest;       // each particle's deepest overlap, and with whom
+    std::vector<std::int64_t> deepest_key;
     double mass_factor;  // mass used by the contact law / stored mass (dx in 2D, 1 in 3D)
     double t_rayleigh;
   };
