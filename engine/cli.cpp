@@ -184,6 +184,10 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, 
     if (e.particle() >= 0)
       err << ", particle " << e.particle() << (e.set.empty() ? "" : " of set " + e.set);
     err << ": " << e.what() << "\n";
+    if (!rq.out_dir.empty())
+      err << "[upm] the state at the failure is in " << rq.out_dir
+          << "/at_failure/ (open it in ParaView); the series and the last checkpoint are "
+             "intact (--resume may change /time/cfl)\n";
     return 1;
   } catch (const IoError& e) {
     err << "\nerror: output failed: " << e.what() << "\n";

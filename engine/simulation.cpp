@@ -423,7 +423,22 @@ RunReport Simulation<D>::run() {
     if (out_) {
       try {
         out_->background.finish();
-      } catch (...) {
+        // The state the guard stopped on, for inspection in ParaView (not part of the series).
+        const fs::path dir = fs::path(opt_.out_dir) / "at_failure";
+        fs::create_directories(dir);
+        for (const auto& set : sc.sets)
+          write_vtu(snapshot<D>(*set, sc.time), (dir / (set->name() + ".vtu")).string());
+        write_text_atomic((fs::path(opt_.out_dir) / "summary.json").string(),
+                          Json({{"status", "failed"},
+                                {"error", e.what()},
+                                {"step", e.step},
+                                {"time", e.time},
+                                {"module", e.module()},
+                                {"particle", e.particle()},
+                                {"set", e.set}})
+                                  .dump(2) +
+                              "\n");
+      } catch (...) {  // the run error is what the user must see
       }
     }
     throw;

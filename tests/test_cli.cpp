@@ -175,6 +175,11 @@ TEST(Cli, RunFailureExitsOneNamingStepTimeModuleAndParticle) {
   for (const char* part :
        {"step ", "t = ", "module neighbours", "particle ", "set fluid", "left the domain"})
     EXPECT_NE(r.output.find(part), std::string::npos) << part << "\n" << r.output;
+  // The failing state is written for inspection, and the summary says what stopped the run.
+  EXPECT_TRUE(fs::exists(tmp.path() / "o" / "at_failure" / "fluid.vtu"));
+  const Json s = Json::parse(read_file(tmp.path() / "o" / "summary.json"));
+  EXPECT_EQ(s["status"], "failed");
+  EXPECT_EQ(s["module"], "neighbours");
   // The frames before the failure form a valid series.
   const auto times = pvd_times(tmp.path() / "o" / "fluid.pvd");
   EXPECT_GE(times.size(), 2u);
