@@ -169,6 +169,14 @@ Json grain_scene(int dim, double R, double mu, double e, const Json& points, dou
                   {{"sets", {"grains", "grains"}}, {"friction", mu}, {"restitution", e}}}}}}}}}}};
 }
 
+// Least-squares slope of v(t) over t0 <= t <= t1.
+inline double slope(const std::vector<std::pair<double, double>>& v, double t0, double t1) {
+  double st = 0, sv = 0, stt = 0, stv = 0, n = 0;
+  for (const auto& [t, y] : v)
+    if (t >= t0 && t <= t1) st += t, sv += y, stt += t * t, stv += t * y, n += 1;
+  return (n * stv - st * sv) / (n * stt - st * st);
+}
+
 template <int D>
 std::unique_ptr<Simulation<D>> make_sim(const Json& doc) {
   const Registry& reg = modules::registry();
@@ -248,12 +256,8 @@ BlockResult block_on_incline(double deg, double mu) {
   };
   sim->run();
   const auto& b = sim->scene().find("grains")->rigid;
-  // Least-squares slope of v_x(t) over 0.1 s <= t <= 0.35 s (after the contacts settle).
-  double st = 0, sv = 0, stt = 0, stv = 0, n = 0;
-  for (const auto& [t, v] : vx)
-    if (t >= 0.1) st += t, sv += v, stt += t * t, stv += t * v, n += 1;
-  const double slope = (n * stv - st * sv) / (n * stt - st * st);
-  return {b.X.x() - x0, slope, b.angle};
+  // v_x(t) after the contacts settle.
+  return {b.X.x() - x0, slope(vx, 0.1, 1e9), b.angle};
 }
 
 TEST(BlockOnIncline, SticksBelowTheFrictionAngle) {
@@ -357,13 +361,10 @@ TEST(RollingFriction, DeceleratesAtTheConstantTorqueRate) {
     vx.emplace_back(sc.time, sc.find("grains")->velocity()[0].x());
   };
   sim->run();
-  double st = 0, sv = 0, stt = 0, stv = 0, n = 0;  // slope over the middle of the roll
-  for (const auto& [t, v] : vx)
-    if (t > 0.2 * t_stop && t < 0.8 * t_stop) st += t, sv += v, stt += t * t, stv += t * v, n += 1;
-  const double slope = (n * stv - st * sv) / (n * stt - st * st);
-  std::cout << "rolling friction: deceleration " << -slope << " (" << a << "), final speed "
+  const double decel = -slope(vx, 0.2 * t_stop, 0.8 * t_stop);  // the middle of the roll
+  std::cout << "rolling friction: deceleration " << decel << " (" << a << "), final speed "
             << grains.velocity()[0].x() << "\n";
-  EXPECT_NEAR(-slope, a, 0.01 * a);
+  EXPECT_NEAR(decel, a, 0.01 * a);
   EXPECT_LT(std::abs(grains.velocity()[0].x()), 1e-3 * v0);
 }
 
@@ -389,15 +390,12 @@ TEST(Clump3D, SlidesOnAnInclineWithRotationFree) {
     vx.emplace_back(sc.time, sc.find("grains")->rigid.V.x());
   };
   sim->run();
-  double st = 0, sv = 0, stt = 0, stv = 0, n = 0;
-  for (const auto& [t, v] : vx)
-    if (t >= 0.1) st += t, sv += v, stt += t * t, stv += t * v, n += 1;
-  const double slope = (n * stv - st * sv) / (n * stt - st * st);
+  const double accel = slope(vx, 0.1, 1e9);
   const double expected = g * (std::sin(a) - mu * std::cos(a));
   const auto& b = sim->scene().find("grains")->rigid;
-  std::cout << "3D clump at 40 deg: acceleration " << slope << " (" << expected
+  std::cout << "3D clump at 40 deg: acceleration " << accel << " (" << expected
             << "), q = " << b.q[0] << " " << b.q[1] << " " << b.q[2] << " " << b.q[3] << "\n";
-  EXPECT_NEAR(slope, expected, 0.01 * expected);
+  EXPECT_NEAR(accel, expected, 0.01 * expected);
   EXPECT_GT(b.q[0], 0.9999);  // it did not tip
 }
 
