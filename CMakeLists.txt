@@ -31,6 +31,12 @@ find_package(GTest REQUIRED)
 
 enable_testing()
 
+option(UPM_FUZZ "Build only the libFuzzer target (needs clang++)" OFF)
+if(UPM_FUZZ)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
+
 add_subdirectory(engine)
 add_subdirectory(modules)
 add_subdirectory(apps)

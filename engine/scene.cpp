@@ -430,10 +430,16 @@ std::unique_ptr<Scene<D>> build_scene(const Json& cfg, const Registry& registry)
   std::unique_ptr<ParticleSet<D>> walls;
   if (cfg["sets"].contains("walls")) {
     if constexpr (D == 2)
-      for (const auto& pl : cfg["sets"]["walls"]["polylines"]) {
+      for (std::size_t k = 0; k < cfg["sets"]["walls"]["polylines"].size(); ++k) {
+        const Json& pl = cfg["sets"]["walls"]["polylines"][k];
         std::vector<Vec<2>> pts;
-        for (const auto& p : pl["points"])
+        for (const auto& p : pl["points"]) {
           pts.emplace_back(p[0].get<double>(), p[1].get<double>());
+          if (pts.size() > 1 && (pts.back() - pts[pts.size() - 2]).norm() < 1e-9 * sc->spacing)
+            throw ConfigError("/sets/walls/polylines/" + std::to_string(k) + "/points/" +
+                                  std::to_string(pts.size() - 1),
+                              "repeats the previous vertex (a segment of zero length)");
+        }
         polylines.emplace_back(pts, pl["solid_side"] == "right");
       }
     walls = std::make_unique<ParticleSet<D>>("walls", SetKind::Wall);

@@ -122,6 +122,9 @@ INSTANTIATE_TEST_SUITE_P(
                 "outside the domain"},
         BadCase{"SetWithoutParticles", {"/sets/fluid/blocks=[]"}, "/sets/fluid", "no particles"},
         BadCase{"NoSets", {"/sets={}"}, "/sets", "no particle set"},
+        BadCase{"ZeroLengthSegment",
+                {"/sets/walls={\"density\":1000,\"polylines\":[{\"points\":[[0,0],[0,0],[1,1]]}]}"},
+                "/sets/walls/polylines/0/points/1", "zero length"},
         BadCase{"Vector2DInA3DScene", {"/dimension=3"}, "/domain/max", "an array of 3 numbers"}),
     [](const auto& info) { return info.param.name; });
 

@@ -7,4 +7,5 @@ apt-get install -y --no-install-recommends \
   build-essential cmake ninja-build pkg-config \
   libtbb-dev libeigen3-dev libvtk9-dev libcli11-dev nlohmann-json3-dev libvalijson-dev \
   libgtest-dev libgmock-dev \
+  clang libclang-rt-14-dev \
   python3 python3-matplotlib
