@@ -192,6 +192,9 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, 
   } catch (const IoError& e) {
     err << "\nerror: output failed: " << e.what() << "\n";
     return 1;
+  } catch (const std::exception& e) {  // a defect: every expected failure has its own type
+    err << "\nerror: internal error (please report it with the config): " << e.what() << "\n";
+    return 1;
   }
 }
 

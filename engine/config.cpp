@@ -28,6 +28,11 @@ Json parse_config_text(const std::string& text, const std::string& source) {
     throw ConfigError(source + ":" + std::to_string(line) + ":" + std::to_string(col),
                       "malformed JSON: " + what + " (configs are plain JSON: no comments, no " +
                           "trailing commas; put explanations in a \"notes\" field)");
+  } catch (const Json::exception& e) {  // e.g. a number too large for a double (found by fuzzing)
+    std::string what = e.what();
+    const auto pos = what.find("] ");
+    if (pos != std::string::npos) what = what.substr(pos + 2);
+    throw ConfigError(source, "malformed JSON: " + what);
   }
 }
 
@@ -50,7 +55,7 @@ void apply_override(Json& doc, const std::string& assignment) {
   Json value;
   try {
     value = Json::parse(text);
-  } catch (const Json::parse_error&) {
+  } catch (const Json::exception&) {
     throw UsageError("--set " + assignment + ": VALUE is not valid JSON (quote a string: " + ptr +
                      "='\"text\"')");
   }

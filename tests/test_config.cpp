@@ -124,7 +124,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"NoSets", {"/sets={}"}, "/sets", "no particle set"},
         BadCase{"ZeroLengthSegment",
                 {"/sets/walls={\"density\":1000,\"polylines\":[{\"points\":[[0,0],[0,0],[1,1]]}]}"},
-                "/sets/walls/polylines/0/points/1", "zero length"},
+                "/sets/walls/polylines/0/points/1",
+                "zero length"},
         BadCase{"Vector2DInA3DScene", {"/dimension=3"}, "/domain/max", "an array of 3 numbers"}),
     [](const auto& info) { return info.param.name; });
 
@@ -138,6 +139,19 @@ TEST(Config, MalformedJsonGivesFileLineAndColumn) {
   }
   // Comments are not JSON.
   EXPECT_THROW(parse_config_text("{ // a comment\n}", "c.json"), ConfigError);
+}
+
+// Found by the fuzzer: a number beyond double range is a config error, not a crash.
+TEST(Config, NumberOutOfRangeIsAConfigError) {
+  try {
+    parse_config_text("{\"spacing\": 1111000000000099510841E100000}", "big.json");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.where(), "big.json");
+    EXPECT_NE(std::string(e.what()).find("number overflow"), std::string::npos) << e.what();
+  }
+  Json doc = load_shipped("ballistic.json");
+  EXPECT_THROW(apply_override(doc, "/spacing=1E100000"), UsageError);
 }
 
 TEST(Config, MissingFileNamesThePath) {
