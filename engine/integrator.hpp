@@ -8,6 +8,8 @@
 //   kick stage (the join):           a_{n+1} = g + sum of the modules' accumulators
 //                                    v_{n+1} = v_{n+1/2} + dt/2 a_{n+1}
 //                                    q_{n+1} = q_n + dt/2 (r_n + r_{n+1})
+//                                    then the modules' implicit velocity solves (the Darcy drag
+//                                    over the whole step, see modules/coupling/darcy.hpp)
 // Positions and velocities follow the symplectic velocity-Verlet map (exact for constant
 // acceleration); scalars follow the trapezoidal (Heun) rule. Between steps the integrator carries
 // a_n (the `acceleration` field) and r_n (the field "<rate>_prev" of each set).
@@ -101,6 +103,9 @@ class LeapfrogKDK {
       });
       if (s.rigid.enabled) kick_rigid(s, dt);
     }
+    // Stiff terms (the Darcy drag) are solved implicitly, together with the accelerations above.
+    for (auto& m : sc.modules)
+      if (m->has_velocity_solve()) m->velocity_solve(sc, dt);
   }
 
  private:

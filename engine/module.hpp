@@ -55,6 +55,12 @@ class Module {
   virtual bool has_prepass() const { return false; }
   virtual void prepass(Scene<D>& /*scene*/) {}
   virtual std::vector<std::string> prepass_writes() const { return {}; }
+  // An implicit velocity update run by the integrator's kick after the explicit accelerations
+  // were applied (a stiff drag solved together with them). dt = 0 at the evaluation at t = 0.
+  // It may change the velocities of any moving set and the rigid bodies' V and Omega; it must
+  // leave the particles of a rigid set moving rigidly.
+  virtual bool has_velocity_solve() const { return false; }
+  virtual void velocity_solve(Scene<D>& /*scene*/, double /*dt*/) {}
   // Derived parameters (speed of sound, ...) for summary.json and the log.
   virtual schema::Json info() const { return schema::Json::object(); }
   // State beyond the particle fields that a checkpoint must carry to continue bit for bit

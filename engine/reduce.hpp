@@ -23,4 +23,17 @@ double deterministic_sum(std::size_t n, F&& term) {
       [](double a, double b) { return a + b; });
 }
 
+// The same for any summable value type (an Eigen vector): `zero` is the identity.
+template <class T, class F>
+T deterministic_accumulate(std::size_t n, const T& zero, F&& term) {
+  return tbb::parallel_deterministic_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 4096), zero,
+      [&](const tbb::blocked_range<std::size_t>& r, T acc) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i)
+          acc += term(i);
+        return acc;
+      },
+      [](const T& a, const T& b) -> T { return a + b; });
+}
+
 }  // namespace upm

@@ -44,3 +44,9 @@ add_executable(test_dem test_dem.cpp)
 target_link_libraries(test_dem PRIVATE upm_modules upm_engine GTest::gtest GTest::gtest_main)
 target_compile_definitions(test_dem PRIVATE ${UPM_TEST_DEFINES})
 gtest_discover_tests(test_dem PROPERTIES LABELS "dem" DISCOVERY_TIMEOUT 60)
+
+# The Darcy coupling: label `coupling` (in the default suite).
+add_executable(test_darcy test_darcy.cpp)
+target_link_libraries(test_darcy PRIVATE upm_modules upm_engine GTest::gtest GTest::gtest_main)
+target_compile_definitions(test_darcy PRIVATE ${UPM_TEST_DEFINES})
+gtest_discover_tests(test_darcy PROPERTIES LABELS "coupling" DISCOVERY_TIMEOUT 60)

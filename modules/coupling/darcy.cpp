@@ -1,0 +1,769 @@
+#include "modules/coupling/darcy.hpp"
+
+#include <oneapi/tbb/parallel_for.h>
+
+#include <atomic>
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/Geometry>
+
+#include "engine/errors.hpp"
+#include "engine/reduce.hpp"
+#include "engine/scene.hpp"
+#include "modules/sph/kernels.hpp"
+
+namespace upm::coupling {
+
+using schema::Json;
+
+namespace {
+
+constexpr const char* kPtr = "/modules/coupling/darcy";
+constexpr const char* kKey = "coupling/darcy";
+
+template <int D>
+Vec<D> spin_cross(const Rot<D>& w, const Vec<D>& r) {  // w x r
+  if constexpr (D == 2)
+    return Vec<D>(-w[0] * r.y(), w[0] * r.x());
+  else
+    return w.cross(r);
+}
+
+template <int D>
+Rot<D> torque(const Vec<D>& r, const Vec<D>& f) {  // r x f
+  if constexpr (D == 2)
+    return Rot<D>(r.x() * f.y() - r.y() * f.x());
+  else
+    return r.cross(f);
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(3);
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+template <int D>
+double Darcy<D>::theta(double z) {
+  if (z < 1e-3) return 0.5 + z / 12.0 - z * z * z / 720.0;
+  return 1.0 / (-std::expm1(-z)) - 1.0 / z;
+}
+
+template <int D>
+Json Darcy<D>::parameters(int) {
+  return schema::object(
+      "Darcy drag between the fluid and every solid set (Eq. 9-16), one pair force per "
+      "fluid-solid neighbour pair",
+      {{"permeability",
+        schema::number({.doc = "hydraulic conductivity K of the solids (Darcy: v = K i)",
+                        .unit = "m/s",
+                        .gt = 0.0}),
+        true},
+       {"eta", schema::number({.doc = "dimensionless factor of the drag rate beta = g eta / K",
+                               .def = 1.0,
+                               .gt = 0.0})},
+       {"scheme", schema::string("drag time integration: implicit (stable at any beta dt) or "
+                                 "explicit (for comparison; stable while beta dt (1 + rho_F / "
+                                 "rho_P) < 2)",
+                                 "implicit", {"implicit", "explicit"})},
+       {"buoyancy",
+        schema::boolean("add the pressure-gradient force -V_P grad p on the solids (saturated "
+                        "porous bodies only; the paper has none)",
+                        false)},
+       {"tolerance", schema::number({.doc = "relative residual of the implicit solve",
+                                     .def = 1e-10,
+                                     .gt = 0.0,
+                                     .lt = 1.0})},
+       {"max_iterations",
+        schema::integer({.doc = "iteration limit of the implicit solve (the run stops above it)",
+                         .def = 2000,
+                         .min = 1})}});
+}
+
+template <int D>
+Darcy<D>::Darcy(const Json& p, const Json& scene) {
+  K_ = p["permeability"].get<double>();
+  eta_ = p["eta"].get<double>();
+  implicit_ = p["scheme"] == "implicit";
+  buoyancy_ = p["buoyancy"].get<bool>();
+  tol_ = p["tolerance"].get<double>();
+  max_iter_ = p["max_iterations"].get<int>();
+  h_ = scene["spacing"].get<double>() * scene["h_over_dx"].get<double>();
+  double g = 0;
+  for (int d = 0; d < D; ++d)
+    g += std::pow(scene["gravity"][d].get<double>(), 2);
+  g = std::sqrt(g);
+  if (!(g > 0))
+    throw ConfigError("/gravity", "coupling/darcy needs gravity: the drag rate is g eta / K");
+  beta_ = g * eta_ / K_;
+  if (!scene["sets"].contains("fluid"))
+    throw ConfigError(kPtr, "coupling/darcy needs a 'fluid' set (/sets/fluid)");
+  bool solid = false;
+  for (const auto& s : set_names())
+    solid = solid || (s.kind == SetKind::Solid && scene["sets"].contains(s.name));
+  if (!solid) throw ConfigError(kPtr, "coupling/darcy needs a solid set (slide, box or grains)");
+  if (buoyancy_ && !(scene.contains("modules") && scene["modules"].contains("sph")))
+    throw ConfigError(std::string(kPtr) + "/buoyancy",
+                      "the buoyancy term needs the fluid "
+                      "pressure: enable /modules/sph/wcsph");
+  if (scene["modules"].contains("sph") && scene["modules"]["sph"].contains("wcsph"))
+    wendland_ = scene["modules"]["sph"]["wcsph"].value("kernel", "cubic_spline") == "wendland_c2";
+}
+
+template <int D>
+void Darcy<D>::setup(Scene<D>& sc) {
+  fluid_ = sc.find("fluid");
+  fraction_ = &fluid_->template add<double>("solid_fraction", true);
+  fluid_acc_ = &fluid_->template add<V>("darcy_acceleration", false);
+  if (!implicit_ || buoyancy_) fluid_->acceleration_sources.push_back(fluid_acc_);
+  if (implicit_) fluid_v_prev_ = &fluid_->template add<V>("velocity_prev", false);
+  for (auto& s : sc.sets) {
+    if (s->kind() != SetKind::Solid) continue;
+    Solid S;
+    S.set = s.get();
+    S.acc = &s->template add<V>("darcy_acceleration", false);
+    if (!implicit_ || buoyancy_) s->acceleration_sources.push_back(S.acc);
+    if (implicit_) S.v_prev = &s->template add<V>("velocity_prev", false);
+    S.rigid = s->rigid.enabled;
+    for (int d = 0; d < D; ++d)
+      S.free_axis[d] = !S.rigid || s->rigid.translate[d];
+    S.spin = S.rigid && s->rigid.rotate;
+    solids_.push_back(std::move(S));
+  }
+}
+
+template <int D>
+std::vector<std::string> Darcy<D>::writes() const {
+  std::vector<std::string> w = {"fluid/solid_fraction", "fluid/darcy_acceleration"};
+  for (const auto& S : solids_)
+    w.push_back(S.set->name() + "/darcy_acceleration");
+  return w;
+}
+
+template <int D>
+template <class Kernel>
+void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
+  const std::size_t n = fluid_->size();
+  const auto& x = fluid_->position();
+  const auto& m = fluid_->mass();
+  const double rc = 2.0 * h_;
+  f_start_.assign(n + 1, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      Index count = 0;
+      for (const auto& S : solids_)
+        sc.grid.for_each_neighbour(x[i], sc.cells(*S.set), S.set->position(), rc,
+                                   [&](Index, const V&, double) { ++count; });
+      f_start_[i + 1] = count;
+    }
+  });
+  for (std::size_t i = 0; i < n; ++i)
+    f_start_[i + 1] += f_start_[i];
+  pairs_.resize(f_start_[n]);
+  pairs_max_ = std::max<long long>(pairs_max_, static_cast<long long>(pairs_.size()));
+  auto& S_F = *fraction_;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      Index next = f_start_[i];
+      double sum = 0;
+      for (std::uint32_t k = 0; k < solids_.size(); ++k) {
+        ParticleSet<D>& s = *solids_[k].set;
+        const auto& ms = s.mass();
+        const auto& rho = s.density();
+        sc.grid.for_each_neighbour(
+            x[i], sc.cells(s), s.position(), rc, [&](Index j, const V&, double r2) {
+              const double vol = ms[j] / rho[j];
+              const double w = W.W(std::sqrt(r2));
+              pairs_[next++] = {static_cast<Index>(i), j, k, beta_ * m[i] * vol * w, 0.0};
+              sum += vol * w;
+            });
+      }
+      S_F[i] = sum;
+    }
+  });
+  f_coupled_.clear();
+  for (std::size_t i = 0; i < n; ++i)
+    if (f_start_[i + 1] > f_start_[i]) f_coupled_.push_back(static_cast<Index>(i));
+  // The transpose, per solid set, in fluid-slot order.
+  for (std::uint32_t k = 0; k < solids_.size(); ++k) {
+    Solid& S = solids_[k];
+    const std::size_t ns = S.set->size();
+    S.start.assign(ns + 1, 0);
+    for (const Pair& p : pairs_)
+      if (p.k == k) ++S.start[p.j + 1];
+    for (std::size_t j = 0; j < ns; ++j)
+      S.start[j + 1] += S.start[j];
+    S.pairs.resize(S.start[ns]);
+    std::vector<Index> fill(S.start.begin(), S.start.end() - 1);
+    S.c_total = 0;
+    for (std::size_t q = 0; q < pairs_.size(); ++q)
+      if (pairs_[q].k == k) {
+        S.pairs[fill[pairs_[q].j]++] = static_cast<Index>(q);
+        S.c_total += pairs_[q].c;
+      }
+    S.coupled.clear();
+    for (std::size_t j = 0; j < ns; ++j)
+      if (S.start[j + 1] > S.start[j]) S.coupled.push_back(static_cast<Index>(j));
+  }
+}
+
+template <int D>
+void Darcy<D>::explicit_forces(double dt) {
+  const auto& vf = fluid_->velocity();
+  const auto& mf = fluid_->mass();
+  auto& af = *fluid_acc_;
+  // Stability of the explicit update: dt (sum c / m_F + sum c / m_P) < 2 on every pair bounds the
+  // largest eigenvalue of the drag operator by 2 / dt.
+  std::vector<double> zf(fluid_->size(), 0.0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, f_coupled_.size(), 512), [&](const auto& r) {
+    for (std::size_t q = r.begin(); q != r.end(); ++q) {
+      const Index i = f_coupled_[q];
+      V a = V::Zero();
+      double csum = 0;
+      for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
+        const Pair& pr = pairs_[p];
+        a -= pr.c * (vf[i] - solids_[pr.k].set->velocity()[pr.j]);
+        csum += pr.c;
+      }
+      af[i] += a / mf[i];
+      zf[i] = dt * csum / mf[i];
+    }
+  });
+  double worst = 0;
+  Index worst_f = 0;
+  if (dt == 0.0) return;
+  for (auto& S : solids_) {
+    const auto& vs = S.set->velocity();
+    const auto& ms = S.set->mass();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S.coupled.size(), 256),
+                      [&](const auto& r) {
+                        for (std::size_t q = r.begin(); q != r.end(); ++q) {
+                          const Index j = S.coupled[q];
+                          V a = V::Zero();
+                          for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
+                            const Pair& pr = pairs_[S.pairs[t]];
+                            a += pr.c * (vf[pr.f] - vs[j]);
+                          }
+                          (*S.acc)[j] += a / ms[j];
+                        }
+                      });
+    const double body = S.rigid ? S.set->rigid.mass : 0.0;
+    for (const Index j : S.coupled) {
+      double csum = 0;
+      for (Index t = S.start[j]; t < S.start[j + 1]; ++t)
+        csum += pairs_[S.pairs[t]].c;
+      const double zp = dt * (S.rigid ? S.c_total / body : csum / ms[j]);
+      for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
+        const Pair& pr = pairs_[S.pairs[t]];
+        const double z = zf[pr.f] + zp;
+        if (z > worst) worst = z, worst_f = pr.f;
+      }
+    }
+  }
+  z_max_ = std::max(z_max_, worst);
+  if (worst > 2.0)
+    throw RunError(kKey, fluid_->id()[worst_f],
+                   "explicit Darcy drag unstable: dt (sum c/m_F + sum c/m_P) = " + fmt(worst) +
+                       " > 2 at this fluid particle (beta dt = " + fmt(beta_ * dt) + "); use " +
+                       std::string(kPtr) + "/scheme = \"implicit\" or set /time/dt_max below " +
+                       fmt(1.8 * dt / worst) + " s");
+}
+
+template <int D>
+template <class Kernel>
+void Darcy<D>::buoyancy(const Kernel& W) {
+  const auto& xf = fluid_->position();
+  const auto& mf = fluid_->mass();
+  const auto& rhof = fluid_->density();
+  const auto& pf = *pressure_;
+  auto& af = *fluid_acc_;
+  // f_PF = -V_P V_F p_F grad_P W_PF on P, -f_PF on F.
+  auto pair_force = [&](const Pair& pr) -> V {
+    ParticleSet<D>& s = *solids_[pr.k].set;
+    const V r = s.position()[pr.j] - xf[pr.f];
+    const double vol_p = s.mass()[pr.j] / s.density()[pr.j];
+    const double vol_f = mf[pr.f] / rhof[pr.f];
+    return -vol_p * vol_f * pf[pr.f] * W.F(r.norm()) * r;
+  };
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, f_coupled_.size(), 512), [&](const auto& r) {
+    for (std::size_t q = r.begin(); q != r.end(); ++q) {
+      const Index i = f_coupled_[q];
+      V f = V::Zero();
+      for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p)
+        f -= pair_force(pairs_[p]);
+      af[i] += f / mf[i];
+    }
+  });
+  for (auto& S : solids_) {
+    const auto& ms = S.set->mass();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S.coupled.size(), 256),
+                      [&](const auto& r) {
+                        for (std::size_t q = r.begin(); q != r.end(); ++q) {
+                          const Index j = S.coupled[q];
+                          V f = V::Zero();
+                          for (Index t = S.start[j]; t < S.start[j + 1]; ++t)
+                            f += pair_force(pairs_[S.pairs[t]]);
+                          (*S.acc)[j] += f / ms[j];
+                        }
+                      });
+  }
+}
+
+template <int D>
+void Darcy<D>::compute(Scene<D>& sc) {
+  if (buoyancy_ && !pressure_) pressure_ = &fluid_->template get<double>("pressure");
+  if (wendland_)
+    build_pairs(sc, sph::WendlandC2<D>(h_));
+  else
+    build_pairs(sc, sph::CubicSpline<D>(h_));
+  if (!implicit_ || buoyancy_) {
+    std::fill(fluid_acc_->begin(), fluid_acc_->end(), V::Zero());
+    for (auto& S : solids_)
+      std::fill(S.acc->begin(), S.acc->end(), V::Zero());
+  }
+  if (!implicit_) explicit_forces(sc.dt);
+  if (buoyancy_) {
+    if (wendland_)
+      buoyancy(sph::WendlandC2<D>(h_));
+    else
+      buoyancy(sph::CubicSpline<D>(h_));
+  }
+}
+
+// ---- The implicit solve -------------------------------------------------------------------
+
+template <int D>
+Vec<D> Darcy<D>::solid_velocity(const Solid& S, Index j, int s) const {
+  if (!S.rigid) return S.v[s][j];
+  return S.bv[s] + spin_cross<D>(S.bw[s], S.set->position()[j] - S.set->rigid.X);
+}
+
+template <int D>
+void Darcy<D>::apply(double dt, int src, int dst) {
+  const auto& mf = fluid_->mass();
+  auto& xf = fv_[src];
+  auto& yf = fv_[dst];
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, f_coupled_.size(), 512), [&](const auto& r) {
+    for (std::size_t q = r.begin(); q != r.end(); ++q) {
+      const Index i = f_coupled_[q];
+      V y = mf[i] * xf[i];
+      for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
+        const Pair& pr = pairs_[p];
+        y += dt * pr.theta * pr.c * (xf[i] - solid_velocity(solids_[pr.k], pr.j, src));
+      }
+      yf[i] = y;
+    }
+  });
+  for (auto& S : solids_) {
+    if (S.coupled.empty()) continue;
+    if (!S.rigid) {
+      const auto& ms = S.set->mass();
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S.coupled.size(), 256),
+                        [&](const auto& r) {
+                          for (std::size_t q = r.begin(); q != r.end(); ++q) {
+                            const Index j = S.coupled[q];
+                            V y = ms[j] * S.v[src][j];
+                            for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
+                              const Pair& pr = pairs_[S.pairs[t]];
+                              y -= dt * pr.theta * pr.c * (xf[pr.f] - S.v[src][j]);
+                            }
+                            S.v[dst][j] = y;
+                          }
+                        });
+      continue;
+    }
+    const RigidBody<D>& b = S.set->rigid;
+    const auto& xs = S.set->position();
+    using FT = Eigen::Matrix<double, D + R::RowsAtCompileTime, 1>;
+    const FT ft = deterministic_accumulate(S.pairs.size(), FT(FT::Zero()), [&](std::size_t t) {
+      const Pair& pr = pairs_[S.pairs[t]];
+      const V f = pr.theta * pr.c * (xf[pr.f] - solid_velocity(S, pr.j, src));
+      FT out;
+      out << f, torque<D>(xs[pr.j] - b.X, f);
+      return out;
+    });
+    S.bv[dst] = b.mass * S.bv[src] - dt * ft.template head<D>();
+    S.bw[dst] = S.inertia * S.bw[src] - dt * ft.template tail<R::RowsAtCompileTime>();
+  }
+  mask(dst);
+}
+
+template <int D>
+void Darcy<D>::mask(int s) {
+  for (auto& S : solids_) {
+    if (!S.rigid) continue;
+    for (int d = 0; d < D; ++d)
+      if (!S.free_axis[d]) S.bv[s][d] = 0.0;
+    if (!S.spin) S.bw[s].setZero();
+  }
+}
+
+template <int D>
+double Darcy<D>::dot(int a, int b) const {
+  double sum = deterministic_sum(f_coupled_.size(), [&](std::size_t q) {
+    const Index i = f_coupled_[q];
+    return fv_[a][i].dot(fv_[b][i]);
+  });
+  for (const auto& S : solids_) {
+    if (S.coupled.empty()) continue;
+    if (S.rigid)
+      sum += S.bv[a].dot(S.bv[b]) + S.bw[a].dot(S.bw[b]);
+    else
+      sum += deterministic_sum(S.coupled.size(), [&](std::size_t q) {
+        const Index j = S.coupled[q];
+        return S.v[a][j].dot(S.v[b][j]);
+      });
+  }
+  return sum;
+}
+
+template <int D>
+void Darcy<D>::axpy(int y, double alpha, int x) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, f_coupled_.size(), 2048),
+                    [&](const auto& r) {
+                      for (std::size_t q = r.begin(); q != r.end(); ++q)
+                        fv_[y][f_coupled_[q]] += alpha * fv_[x][f_coupled_[q]];
+                    });
+  for (auto& S : solids_) {
+    if (S.rigid) {
+      S.bv[y] += alpha * S.bv[x];
+      S.bw[y] += alpha * S.bw[x];
+    } else {
+      for (const Index j : S.coupled)
+        S.v[y][j] += alpha * S.v[x][j];
+    }
+  }
+}
+
+template <int D>
+void Darcy<D>::xpay(int y, double beta, int x) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, f_coupled_.size(), 2048),
+                    [&](const auto& r) {
+                      for (std::size_t q = r.begin(); q != r.end(); ++q) {
+                        const Index i = f_coupled_[q];
+                        fv_[y][i] = beta == 0.0 ? fv_[x][i] : V(fv_[x][i] + beta * fv_[y][i]);
+                      }
+                    });
+  for (auto& S : solids_) {
+    if (S.rigid) {
+      S.bv[y] = beta == 0.0 ? S.bv[x] : V(S.bv[x] + beta * S.bv[y]);
+      S.bw[y] = beta == 0.0 ? S.bw[x] : R(S.bw[x] + beta * S.bw[y]);
+    } else {
+      for (const Index j : S.coupled)
+        S.v[y][j] = beta == 0.0 ? S.v[x][j] : V(S.v[x][j] + beta * S.v[y][j]);
+    }
+  }
+}
+
+template <int D>
+void Darcy<D>::precondition(int src, int dst) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, f_coupled_.size(), 2048),
+                    [&](const auto& r) {
+                      for (std::size_t q = r.begin(); q != r.end(); ++q) {
+                        const Index i = f_coupled_[q];
+                        fv_[dst][i] = fv_[src][i] / fdiag_[i];
+                      }
+                    });
+  for (auto& S : solids_) {
+    if (S.rigid) {
+      S.bv[dst] = S.bv[src].cwiseQuotient(S.bdiag);
+      S.bw[dst] = S.bw[src].cwiseQuotient(S.wdiag);
+    } else {
+      for (const Index j : S.coupled)
+        S.v[dst][j] = S.v[src][j] / S.diag[j];
+    }
+  }
+  mask(dst);
+}
+
+template <int D>
+void Darcy<D>::copy_prev() {
+  std::copy(fluid_->velocity().begin(), fluid_->velocity().end(), fluid_v_prev_->begin());
+  for (auto& S : solids_)
+    std::copy(S.set->velocity().begin(), S.set->velocity().end(), S.v_prev->begin());
+}
+
+template <int D>
+void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
+  if (dt == 0.0 || pairs_.empty()) {
+    copy_prev();
+    return;
+  }
+  const std::size_t nf = fluid_->size();
+  auto& vf = fluid_->velocity();
+  const auto& mf = fluid_->mass();
+  const auto& vf_prev = *fluid_v_prev_;
+  for (auto& a : fv_)
+    a.resize(nf, V::Zero());
+  fdiag_.resize(nf);
+  fz_.resize(nf);
+
+  // Rates z = dt sum c / m at both ends of every pair, then the pair weights theta(z_F + z_P).
+  for (const Index i : f_coupled_) {
+    double csum = 0;
+    for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p)
+      csum += pairs_[p].c;
+    fz_[i] = dt * csum / mf[i];
+  }
+  for (auto& S : solids_) {
+    ParticleSet<D>& s = *S.set;
+    const std::size_t ns = s.size();
+    for (auto& a : S.v)
+      a.resize(ns, V::Zero());
+    for (int k = 0; k < kSlots; ++k) {
+      S.bv[k].setZero();
+      S.bw[k].setZero();
+    }
+    S.bdiag.setOnes();
+    S.wdiag.setOnes();
+    S.inertia.setIdentity();
+    S.diag.resize(ns);
+    S.z.resize(ns);
+    const RigidBody<D>& b = s.rigid;
+    bool movable = true;
+    if (S.rigid) {
+      movable = S.spin;
+      for (int d = 0; d < D; ++d)
+        movable = movable || S.free_axis[d];
+    }
+    for (const Index j : S.coupled) {
+      double csum = 0;
+      for (Index t = S.start[j]; t < S.start[j + 1]; ++t)
+        csum += pairs_[S.pairs[t]].c;
+      S.z[j] = !movable ? 0.0 : dt * (S.rigid ? S.c_total / b.mass : csum / s.mass()[j]);
+      for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
+        Pair& pr = pairs_[S.pairs[t]];
+        const double z = fz_[pr.f] + S.z[j];
+        pr.theta = theta(z);
+        z_max_ = std::max(z_max_, z);
+      }
+    }
+  }
+
+  // Diagonal preconditioner and the right-hand side b = M v* - dt L_{1-theta} v_n; x0 = v*.
+  const auto& xs_of = [&](const Solid& S) -> const std::vector<V>& { return S.set->position(); };
+  for (const Index i : f_coupled_) {
+    double d = mf[i];
+    V rhs = mf[i] * vf[i];
+    for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
+      const Pair& pr = pairs_[p];
+      d += dt * pr.theta * pr.c;
+      rhs -= dt * (1 - pr.theta) * pr.c * (vf_prev[i] - (*solids_[pr.k].v_prev)[pr.j]);
+    }
+    fdiag_[i] = d;
+    fv_[B][i] = rhs;
+    fv_[X][i] = vf[i];
+  }
+  for (auto& S : solids_) {
+    ParticleSet<D>& s = *S.set;
+    const auto& vs = s.velocity();
+    const auto& vp = *S.v_prev;
+    if (!S.rigid) {
+      for (const Index j : S.coupled) {
+        double d = s.mass()[j];
+        V rhs = s.mass()[j] * vs[j];
+        for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
+          const Pair& pr = pairs_[S.pairs[t]];
+          d += dt * pr.theta * pr.c;
+          rhs += dt * (1 - pr.theta) * pr.c * (vf_prev[pr.f] - vp[j]);
+        }
+        S.diag[j] = d;
+        S.v[B][j] = rhs;
+        S.v[X][j] = vs[j];
+      }
+      continue;
+    }
+    const RigidBody<D>& b = s.rigid;
+    if constexpr (D == 2) {
+      S.inertia(0, 0) = b.inertia;
+    } else {
+      const Eigen::Matrix3d Ib =
+          Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(b.inertia_body.data());
+      const Eigen::Matrix3d Rm =
+          Eigen::Quaterniond(b.q[0], b.q[1], b.q[2], b.q[3]).toRotationMatrix();
+      S.inertia = Rm * Ib * Rm.transpose();
+    }
+    V bd = V::Constant(b.mass);
+    R wd = S.inertia.diagonal();
+    V fb = V::Zero();
+    R tb = R::Zero();
+    const auto& xs = xs_of(S);
+    for (const Index j : S.coupled) {  // sequential: a fixed order, the body is small
+      const V r = xs[j] - b.X;
+      for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
+        const Pair& pr = pairs_[S.pairs[t]];
+        const double w = dt * pr.theta * pr.c;
+        bd += V::Constant(w);
+        if constexpr (D == 2)
+          wd[0] += w * r.squaredNorm();
+        else
+          for (int d = 0; d < 3; ++d)
+            wd[d] += w * (r.squaredNorm() - r[d] * r[d]);
+        const V f = dt * (1 - pr.theta) * pr.c * (vf_prev[pr.f] - vp[j]);
+        fb += f;
+        tb += torque<D>(r, f);
+      }
+    }
+    S.bdiag = bd;
+    S.wdiag = wd;
+    S.bv[X] = b.V;
+    S.bw[X] = b.Omega;
+    if (!S.spin) S.bw[X].setZero();
+    S.bv[B] = b.mass * b.V + fb;
+    S.bw[B] = S.inertia * S.bw[X] + tb;
+  }
+
+  // Preconditioned conjugate gradients on (M + dt L_theta) x = b.
+  apply(dt, X, Res);   // Res = A x0
+  xpay(Res, -1.0, B);  // Res = b - A x0
+  mask(Res);
+  const double r0 = std::sqrt(dot(Res, Res));
+  precondition(Res, Z);
+  xpay(P, 0.0, Z);  // P = Z
+  double rz = dot(Res, Z);
+  int it = 0;
+  double rn = r0;
+  while (rn > tol_ * r0 && rn > 0.0) {
+    if (it == max_iter_) {
+      Index worst = f_coupled_.empty() ? 0 : f_coupled_[0];
+      for (const Index i : f_coupled_)
+        if (fv_[Res][i].norm() > fv_[Res][worst].norm()) worst = i;
+      throw RunError(kKey, fluid_->id()[worst],
+                     "implicit Darcy drag solve did not converge in " + std::to_string(max_iter_) +
+                         " iterations (relative residual " + fmt(rn / r0) + "); raise " +
+                         std::string(kPtr) + "/max_iterations or lower /time/dt_max");
+    }
+    apply(dt, P, Q);
+    const double pq = dot(P, Q);
+    if (!(pq > 0.0))
+      throw RunError(kKey, -1,
+                     "implicit Darcy drag solve broke down (p.Ap = " + fmt(pq) +
+                         "): a velocity or a pair weight is not finite");
+    const double alpha = rz / pq;
+    axpy(X, alpha, P);
+    axpy(Res, -alpha, Q);
+    mask(Res);
+    rn = std::sqrt(dot(Res, Res));
+    precondition(Res, Z);
+    const double rz_new = dot(Res, Z);
+    xpay(P, rz_new / rz, Z);
+    rz = rz_new;
+    ++it;
+  }
+  ++solves_;
+  iterations_ += it;
+  max_iterations_seen_ = std::max<long long>(max_iterations_seen_, it);
+
+  // Momentum: the true residual's sum over the translational rows is the momentum the
+  // truncated solve lost; give it back to the coupled fluid (a uniform shift of size ~tolerance,
+  // divided by the rows' response to it), so the discrete momentum balance holds to round-off.
+  apply(dt, X, Q);
+  xpay(Q, -1.0, B);  // Q = b - A x
+  mask(Q);
+  V lost = deterministic_accumulate(f_coupled_.size(), V(V::Zero()),
+                                    [&](std::size_t q) { return fv_[Q][f_coupled_[q]]; });
+  V response = V::Constant(
+      deterministic_sum(f_coupled_.size(), [&](std::size_t q) { return mf[f_coupled_[q]]; }));
+  for (auto& S : solids_) {
+    if (S.rigid) {
+      lost += S.bv[Q];
+      for (int d = 0; d < D; ++d)
+        if (!S.free_axis[d])
+          for (const Index t : S.pairs)
+            response[d] += dt * pairs_[t].theta * pairs_[t].c;
+    } else {
+      lost += deterministic_accumulate(S.coupled.size(), V(V::Zero()),
+                                       [&](std::size_t q) { return S.v[Q][S.coupled[q]]; });
+    }
+  }
+  const V shift = lost.cwiseQuotient(response);
+
+  // Write back: fluid and free solids; rigid bodies' V, Omega and their particles' velocities.
+  std::atomic<bool> bad{false};
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, f_coupled_.size(), 2048),
+                    [&](const auto& r) {
+                      for (std::size_t q = r.begin(); q != r.end(); ++q) {
+                        const Index i = f_coupled_[q];
+                        vf[i] = fv_[X][i] + shift;
+                        if (!vf[i].allFinite()) bad = true;
+                      }
+                    });
+  for (auto& S : solids_) {
+    ParticleSet<D>& s = *S.set;
+    auto& vs = s.velocity();
+    if (!S.rigid) {
+      for (const Index j : S.coupled) {
+        vs[j] = S.v[X][j];
+        if (!vs[j].allFinite()) bad = true;
+      }
+      continue;
+    }
+    if (S.coupled.empty()) continue;
+    RigidBody<D>& b = s.rigid;
+    const V dV = S.bv[X] - b.V;
+    b.F += b.mass * dV / dt;  // the drag's share of the body force, for the trajectory
+    b.V = S.bv[X];
+    if (S.spin) {
+      b.Omega = S.bw[X];
+      if constexpr (D == 3) b.L = S.inertia * b.Omega;
+    }
+    const auto& xs = s.position();
+    for (std::size_t j = 0; j < s.size(); ++j)
+      vs[j] = b.V + spin_cross<D>(b.Omega, xs[j] - b.X);
+    if (!b.V.allFinite()) bad = true;
+  }
+  if (bad) {
+    Index worst = 0;
+    for (const Index i : f_coupled_)
+      if (!vf[i].allFinite()) {
+        worst = i;
+        break;
+      }
+    throw RunError(kKey, fluid_->id()[worst],
+                   "implicit Darcy drag gave a non-finite velocity; check the permeability and "
+                   "the coupled sets' masses");
+  }
+  copy_prev();
+}
+
+template <int D>
+Json Darcy<D>::info() const {
+  return {{"permeability_m_per_s", K_},
+          {"eta", eta_},
+          {"beta_per_s", beta_},
+          {"scheme", implicit_ ? "implicit" : "explicit"},
+          {"buoyancy", buoyancy_},
+          {"max_pair_rate_dt", z_max_},
+          {"max_pairs", pairs_max_},
+          {"solves", solves_},
+          {"mean_iterations",
+           solves_ ? static_cast<double>(iterations_) / static_cast<double>(solves_) : 0.0},
+          {"max_iterations", max_iterations_seen_}};
+}
+
+template <int D>
+Json Darcy<D>::save_state() const {
+  return {{"solves", solves_},
+          {"iterations", iterations_},
+          {"max_iterations", max_iterations_seen_},
+          {"z_max", z_max_},
+          {"pairs_max", pairs_max_}};
+}
+
+template <int D>
+void Darcy<D>::load_state(const Json& s) {
+  solves_ = s.at("solves").get<long long>();
+  iterations_ = s.at("iterations").get<long long>();
+  max_iterations_seen_ = s.at("max_iterations").get<long long>();
+  z_max_ = s.at("z_max").get<double>();
+  pairs_max_ = s.at("pairs_max").get<long long>();
+}
+
+template class Darcy<2>;
+template class Darcy<3>;
+
+}  // namespace upm::coupling

@@ -1,0 +1,163 @@
+// coupling/darcy — the Darcy drag between the SPH water and the DEM solids (Jiang, Chen & Qiu,
+// Eq. 9-16), with Newton's third law exact.
+//
+// What it models: fluid and solid particles share space and exchange momentum only through a
+// drag proportional to their relative velocity. For every fluid particle F and solid particle P
+// closer than the kernel support 2h, one pair force
+//   f_FP = -c_FP (v_F - v_P),  c_FP = beta m_F V_P W(|x_F - x_P|),  beta = g eta / K,
+// acts on F, and -f_FP on P (Eq. 15-16 with V_P = m_P / rho_P; Eq. 16's a_P as printed conserves
+// momentum only when V_P = V_F). K is read as a hydraulic conductivity [m/s] and eta as a
+// dimensionless factor (default 1): a fluid particle inside a fixed porous body driven by a head
+// gradient i (a body force g i) then seeps at v = K i / (eta S_F), S_F = sum_P V_P W_FP, which is
+// Darcy's law v = K i where the solid's particles fill space (S_F = 1). S_F is written as the fluid
+// field `solid_fraction`.
+//
+// Time integration (scheme = "implicit", the default): the drag rate beta reaches 1e5 /s (the
+// Huangping slide, beta dt ~ 60 at the SPH step), so it is integrated over the whole step together
+// with the other accelerations a (the integrator's kick-drift-kick):
+//   M v_{n+1} = M v* - dt [L_theta v_{n+1} + L_{1-theta} v_n],   v* = v_n + dt/2 (a_n + a_{n+1}),
+// L_theta the weighted graph Laplacian of the pairs with weights theta_FP c_FP (L v at F is
+// sum_P theta c (v_F - v_P)). The pair weight theta(z) = 1 / (1 - e^-z) - 1 / z, z = z_F + z_P,
+// z_F = dt sum_P c_FP / m_F (for a rigid body: the body's total over its mass), goes from 1/2
+// (Crank-Nicolson, second order) for a resolved drag to 1 (backward Euler) for a stiff one, and
+// makes the update exact for two particles alone and for a fluid particle in a fixed porous body:
+// their relative velocity relaxes by exactly e^-z per step. Properties, for any dt:
+//   - unconditionally stable (theta >= 1/2 on every pair: the update's eigenvalues lie in [-1, 1]);
+//   - the steady seepage velocity is exact (L v = M a for any theta and dt);
+//   - momentum is conserved: the pair terms cancel, and after the conjugate-gradient solve the
+//     remaining residual's momentum is put back on the coupled fluid, so the discrete momentum
+//     balance holds to round-off (the velocities to the solver tolerance).
+// The symmetric positive definite system (M + dt L_theta) v = b is solved by Jacobi-preconditioned
+// conjugate gradients over the coupled particles only, with rigid bodies as their V and Omega; a
+// rigid body's fixed axes stay fixed. Reductions are deterministic, so the iteration count and the
+// result do not depend on the thread count. v_n is kept in the field `velocity_prev`.
+// scheme = "explicit": the drag is an ordinary acceleration at the half-step velocities, for
+//   comparison; it is stable only while z_F + z_P < 2 on every pair (about beta dt (1 + rho_F /
+//   rho_P) < 2 in a uniform mixture), and the run stops with a message before it diverges.
+// Buoyancy (off by default; the paper has none): the pressure-gradient force on a saturated porous
+//   solid, -V_P grad p, in the pair form f_PF = -V_P V_F p_F grad_P W_PF on P and -f_PF on F
+//   (V_F = m_F / rho_F). Use it only for a body whose pores are filled with the fluid particles
+//   that share its space; for a dry or low-permeability body the water's pressure already reaches
+//   it through the drag (the fluid cannot enter, so it pushes), and the term would count it twice.
+// Kernel: the SPH module's (sph/wcsph /kernel), else the cubic spline; support 2h.
+//
+// Parameters (/modules/coupling/darcy): permeability K [m/s], eta [-], scheme, buoyancy,
+//   tolerance [-], max_iterations.
+// Reads: fluid position, velocity, mass, density, pressure (buoyancy); solid sets' position,
+//   velocity, mass, density. Writes: fluid solid_fraction, <set>/darcy_acceleration (explicit
+//   drag and buoyancy); in the kick, the velocities of the coupled particles and rigid bodies.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "engine/module.hpp"
+#include "engine/particles.hpp"
+
+namespace upm::coupling {
+
+template <int D>
+class Darcy final : public Module<D> {
+ public:
+  using V = Vec<D>;
+  using R = Rot<D>;
+  static schema::Json parameters(int dim);
+  Darcy(const schema::Json& params, const schema::Json& scene);
+
+  std::string key() const override { return "coupling/darcy"; }
+  double interaction_radius() const override { return 2.0 * h_; }
+  void setup(Scene<D>& sc) override;
+  void compute(Scene<D>& sc) override;
+  std::vector<std::string> writes() const override;
+  bool has_velocity_solve() const override { return implicit_; }
+  void velocity_solve(Scene<D>& sc, double dt) override;
+  schema::Json info() const override;
+  schema::Json save_state() const override;
+  void load_state(const schema::Json& state) override;
+
+  // theta(z) = 1 / (1 - e^-z) - 1 / z: the pair weight that makes the update exact for one pair.
+  static double theta(double z);
+
+ private:
+  // The vectors of the conjugate-gradient solve, one slot each.
+  enum Slot { X, Res, Z, P, Q, B, kSlots };
+  struct Pair {
+    Index f;          // fluid slot
+    Index j;          // solid slot
+    std::uint32_t k;  // solid set (index into solids_)
+    double c;         // beta m_F V_P W [kg/s; kg/(m s) per unit thickness in 2D]
+    double theta;     // set in the solve
+  };
+  struct Solid {
+    Solid() {
+      for (auto& a : bv)
+        a.setZero();
+      for (auto& a : bw)
+        a.setZero();
+      inertia.setIdentity();
+    }
+    ParticleSet<D>* set = nullptr;
+    std::vector<V>* acc = nullptr;     // darcy_acceleration
+    std::vector<V>* v_prev = nullptr;  // velocity at the end of the last step
+    std::vector<Index> start;          // pairs of each slot (transpose): start[j] .. start[j+1]
+    std::vector<Index> pairs;          // indices into pairs_, by slot then fluid slot
+    std::vector<Index> coupled;        // slots with at least one pair
+    double c_total = 0;                // sum of the set's pair coefficients
+    // Solve state: per slot for a free set, the body's V and Omega for a rigid one.
+    std::array<std::vector<V>, kSlots> v;
+    std::vector<double> diag;
+    std::vector<double> z;
+    bool rigid = false;
+    std::array<bool, D> free_axis{};
+    bool spin = false;
+    std::array<V, kSlots> bv;
+    std::array<R, kSlots> bw;
+    V bdiag = V::Zero();
+    R wdiag = R::Zero();
+    Eigen::Matrix<double, R::RowsAtCompileTime, R::RowsAtCompileTime> inertia;  // world frame
+  };
+
+  template <class Kernel>
+  void build_pairs(Scene<D>& sc, const Kernel& kernel);
+  void explicit_forces(double dt);
+  template <class Kernel>
+  void buoyancy(const Kernel& kernel);
+  // The velocity of solid particle j of set k in solve slot s (a rigid body's V + Omega x r).
+  V solid_velocity(const Solid& S, Index j, int s) const;
+  void apply(double dt, int src, int dst);  // dst = (M + dt L_theta) src
+  double dot(int a, int b) const;
+  void axpy(int y, double alpha, int x);  // y += alpha x
+  void xpay(int y, double beta, int x);   // y = x + beta y
+  void precondition(int src, int dst);
+  void mask(int s);  // zeroes a rigid body's fixed axes
+  void copy_prev();
+
+  // Parameters.
+  double K_, eta_, beta_, tol_;
+  int max_iter_;
+  bool implicit_ = true, buoyancy_ = false, wendland_ = false;
+  double h_;
+  // Handles.
+  ParticleSet<D>* fluid_ = nullptr;
+  std::vector<V>* fluid_acc_ = nullptr;
+  std::vector<V>* fluid_v_prev_ = nullptr;
+  std::vector<double>* fraction_ = nullptr;
+  std::vector<double>* pressure_ = nullptr;
+  std::vector<Solid> solids_;
+  // Pairs of the current step, grouped by fluid slot (CSR).
+  std::vector<Index> f_start_;
+  std::vector<Pair> pairs_;
+  std::vector<Index> f_coupled_;
+  std::array<std::vector<V>, kSlots> fv_;
+  std::vector<double> fdiag_, fz_;
+  // Statistics (carried by checkpoints so a resumed summary is the uninterrupted one).
+  long long solves_ = 0, iterations_ = 0, max_iterations_seen_ = 0;
+  double z_max_ = 0;
+  long long pairs_max_ = 0;
+};
+
+}  // namespace upm::coupling
