@@ -48,11 +48,15 @@ class LeapfrogKDK {
       const auto* alpha = s.angular_acceleration;
       if (s.rigid.enabled) drift_rigid(s, dt);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
-        if (moving)
+        if (moving) {
+          for (const auto* src : s.drift_sources)
+            for (std::size_t i = r.begin(); i != r.end(); ++i)
+              v[i] += 0.5 * dt * (*src)[i];
           for (std::size_t i = r.begin(); i != r.end(); ++i) {
             v[i] += 0.5 * dt * a[i];
             x[i] += dt * v[i];
           }
+        }
         if (moving && w)
           for (std::size_t i = r.begin(); i != r.end(); ++i)
             (*w)[i] += 0.5 * dt * (*alpha)[i];

@@ -10,6 +10,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "engine/schema.hpp"
@@ -61,6 +62,12 @@ class Module {
   // leave the particles of a rigid set moving rigidly.
   virtual bool has_velocity_solve() const { return false; }
   virtual void velocity_solve(Scene<D>& /*scene*/, double /*dt*/) {}
+  // Results for the top level of summary.json (e.g. a wave gauge's first crest), plain numbers
+  // in SI units.
+  virtual schema::Json summary() const { return schema::Json::object(); }
+  // Files the module keeps in the output directory, as (file name, contents); the engine rewrites
+  // them atomically at every frame and at the end (time series as CSV).
+  virtual std::vector<std::pair<std::string, std::string>> output_files() const { return {}; }
   // Derived parameters (speed of sound, ...) for summary.json and the log.
   virtual schema::Json info() const { return schema::Json::object(); }
   // State beyond the particle fields that a checkpoint must carry to continue bit for bit

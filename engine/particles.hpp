@@ -171,6 +171,11 @@ class ParticleSet {
   // Extra acceleration accumulators (written by modules, summed by the integrator) and
   // integrated scalar pairs (value += dt * rate), registered by modules at set-up.
   std::vector<std::vector<V>*> acceleration_sources;
+  // Accelerations that only the drift's half kick adds (x_{n+1} = x_n + dt (v_n + dt/2 (a_n +
+  // d_n))): a module that integrates a stiff term implicitly in the kick stores its last effective
+  // acceleration d_n here, so that positions follow the velocity the stiff term allows, and
+  // removes it again from the velocity before its solve (coupling/darcy).
+  std::vector<std::vector<V>*> drift_sources;
   // The integrator keeps the previous rate in the field "<rate>_prev", so it moves with reorders.
   struct Integrated {
     std::vector<double>* value;

@@ -143,6 +143,7 @@ void Simulation<D>::write_frame(int index) {
     frame.push_back(snapshot<D>(*s, scene_->time));
   out_->last_frame_time = scene_->time;
   record_trajectories();
+  write_module_files();
   auto shared = std::make_shared<std::vector<SetSnapshot>>(std::move(frame));
   Output* o = out_.get();
   o->background.submit([o, shared, index] { o->series.write(*shared, index); });
@@ -302,6 +303,14 @@ void Simulation<D>::record_trajectories() {
     write_text_atomic((fs::path(opt_.out_dir) / (s->name() + "_trajectory.csv")).string(),
                       csv.str());
   }
+}
+
+template <int D>
+void Simulation<D>::write_module_files() {
+  if (!out_) return;
+  for (const auto& m : scene_->modules)
+    for (const auto& [name, text] : m->output_files())
+      write_text_atomic((fs::path(opt_.out_dir) / name).string(), text);
 }
 
 template <int D>
@@ -498,6 +507,9 @@ RunReport Simulation<D>::run() {
     modules[m->key()] = m->info();
     if (modules[m->key()].contains("contacts_per_particle"))  // the DEM's mean coordination
       summary["contacts_per_particle"] = modules[m->key()]["contacts_per_particle"];
+    const Json results = m->summary();  // (a temporary's items() would dangle)
+    for (const auto& [k, v] : results.items())
+      summary[k] = v;
   }
   summary["modules"] = modules;
   if (!opt_.out_dir.empty())

@@ -59,6 +59,7 @@ class Simulation {
   schema::Json rigid_state() const;
   void load_rigid_state(const schema::Json& j);
   void record_trajectories();
+  void write_module_files();
   void write_checkpoint();
 
   // The time loop's state (carried by checkpoints).

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <numbers>
 
 #include "engine/simulation.hpp"
@@ -218,5 +219,151 @@ TEST(DarcySeepage, ExplicitDivergesAtBetaDt10AndIsStopped) {
   EXPECT_NE(bad.error.find("explicit Darcy drag unstable"), std::string::npos) << bad.error;
 }
 
+// The hydrostatic tank with a fixed porous block in it: the block adds no flow of its own (the
+// drag can only damp); compared with the same tank without it.
+double still_water_peak_speed(bool block) {
+  Json doc = load_shipped("hydrostatic.json");
+  doc["time"]["end"] = 0.5;
+  doc["output"]["interval"] = 0.5;
+  if (block) {
+    doc["sets"]["box"] = {{"density", 2100.0},
+                          {"blocks", {{{"min", {0.15, 0.05}}, {"max", {0.35, 0.2}}}}},
+                          {"rigid", {{"translation", "none"}, {"rotation", false}}}};
+    doc["modules"]["coupling"]["darcy"] = {{"permeability", 1e-3}};
+  }
+  const Registry& reg = registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  double peak = 0;
+  sim.after_step = [&](const Scene<2>& sc) {
+    if (sc.time < 0.1) return;  // the start-up transient of the tank itself
+    for (const auto& v : sc.find("fluid")->velocity())
+      peak = std::max(peak, v.norm());
+  };
+  sim.run();
+  return peak;
+}
+
+TEST(DarcyStillWater, FixedPorousBlockMakesNoSpuriousFlow) {
+  const double without = still_water_peak_speed(false);
+  const double with = still_water_peak_speed(true);
+  std::printf("still water peak speed after 0.1 s: %.3g m/s without the block, %.3g with\n",
+              without, with);
+  // The tank's own settling noise (a few per cent of sqrt(g H) at the surface) is the scale.
+  EXPECT_LT(with, 1.2 * without);
+}
+
+// A free coupled run (no walls): SPH water, loose grains and a spinning rigid box moving
+// through it. Total momentum less the gravity impulse is conserved to round-off.
+TEST(DarcyMomentum, FreeCoupledRunConservesMomentum) {
+  Json doc = base_scene(0.01, {-0.5, -0.5}, {0.7, 0.5}, 0.02, 1e-3);
+  doc["sets"]["fluid"] = {{"density", 1000.0},
+                          {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.2, 0.2}}}}}};
+  doc["sets"]["grains"] = {
+      {"density", 2100.0},
+      {"blocks", {{{"min", {-0.03, 0.03}}, {"max", {0.05, 0.09}}, {"velocity", {1.0, 0.0}}}}}};
+  doc["sets"]["box"] = {
+      {"density", 816.0},
+      {"blocks", {{{"min", {0.12, 0.1}}, {"max", {0.24, 0.16}}, {"velocity", {-1.0, 0.5}}}}},
+      {"rigid", {{"translation", "free"}, {"rotation", true}}}};
+  doc["modules"]["sph"]["wcsph"] = Json::object();
+  doc["modules"]["coupling"]["darcy"] = {{"permeability", 1e-4}};
+  const Registry& reg = registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  auto momentum = [](const Scene<2>& sc) {
+    Vec<2> p = Vec<2>::Zero();
+    double m = 0;
+    for (const auto& s : sc.sets)
+      for (std::size_t i = 0; i < s->size(); ++i) {
+        p += s->mass()[i] * s->velocity()[i];
+        m += s->mass()[i];
+      }
+    return std::make_pair(p, m);
+  };
+  const auto [p0, mass] = momentum(sim.scene());
+  double worst = 0;
+  sim.after_step = [&](const Scene<2>& sc) {
+    const Vec<2> expect = p0 + mass * sc.time * sc.gravity;
+    worst = std::max(worst, (momentum(sc).first - expect).norm() / p0.norm());
+  };
+  const RunReport rep = sim.run();
+  const Json& info = rep.summary["modules"]["coupling/darcy"];
+  std::printf(
+      "momentum error %.3g of |p0|; max pair rate dt %.3g; CG iterations mean %.3g max %s\n", worst,
+      info["max_pair_rate_dt"].get<double>(), info["mean_iterations"].get<double>(),
+      info["max_iterations"].dump().c_str());
+  EXPECT_GT(info["max_pair_rate_dt"].get<double>(), 2.0);  // beyond the explicit limit
+  EXPECT_LT(worst, 1e-10);
+}
+
+// A low-permeability clump lighter than water (816 kg/m^3, 40 dx tall, K = 1e-5 m/s) floats at
+// its Archimedes draft 0.816 H with the drag alone (no buoyancy term). It starts in water at rest
+// around it, its bottom on the lattice row nearest the Archimedes draft below a 0.5 m still-water
+// level (the pressure initialised from that level under it too); over 2 s it must neither sink
+// (water seeping in, or the drag failing to carry the pressure) nor rise.
+struct Floating {
+  double draft_mean = 0, draft_expected = 0, draft_start = 0, final_speed = 0;
+};
+
+Floating float_clump(double dx, double end) {
+  const double H = 40 * dx, W = 20 * dx, level = 0.5, width = 1.0, rho_c = 816.0;
+  const double draft = rho_c / 1000.0 * H;
+  const double bottom0 = dx * std::round((level - draft) / dx);
+  Json doc = base_scene(dx, {-0.05, -0.05}, {width + 0.05, 1.0}, end, 1e-3);
+  doc["output"]["interval"] = end;
+  const double x0 = 0.5 * width - 0.5 * W, x1 = x0 + W;
+  doc["sets"]["fluid"] = {{"density", 1000.0},
+                          {"blocks",
+                           {{{"min", {0.0, 0.0}}, {"max", {x0, level}}},
+                            {{"min", {x1, 0.0}}, {"max", {width, level}}},
+                            {{"min", {x0, 0.0}}, {"max", {x1, bottom0}}}}}};
+  doc["sets"]["walls"] = {{"density", 1000.0},
+                          {"tanks", {{{"min", {0.0, 0.0}}, {"max", {width, 0.95}}}}}};
+  doc["sets"]["box"] = {{"density", rho_c},
+                        {"blocks", {{{"min", {x0, bottom0}}, {"max", {x1, bottom0 + H}}}}},
+                        {"rigid", {{"translation", "vertical"}, {"rotation", false}}}};
+  doc["modules"]["sph"]["wcsph"] = {{"still_water_level", level}};
+  doc["modules"]["coupling"]["darcy"] = {{"permeability", 1e-5}};
+  const Registry& reg = registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  Floating out;
+  out.draft_expected = draft;
+  out.draft_start = level - bottom0;
+  int samples = 0;
+  sim.after_step = [&](const Scene<2>& sc) {
+    if (sc.time < end - 1.0) return;  // the last second
+    const auto& b = sc.find("box")->rigid;
+    const double bottom = b.X.y() - 0.5 * H;
+    // The water level away from the clump: the mean top of the outer columns.
+    const auto& f = *sc.find("fluid");
+    std::map<long, double> top;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      const double x = f.position()[i].x();
+      if (x > 0.1 * width && x < 0.3 * width) {
+        auto& t = top[std::lround(x / dx)];
+        t = std::max(t, f.position()[i].y() + 0.5 * dx);
+      }
+    }
+    double surface = 0;
+    for (const auto& [c, t] : top)
+      surface += t;
+    surface /= static_cast<double>(top.size());
+    out.draft_mean += surface - bottom;
+    ++samples;
+    out.final_speed = std::abs(b.V.y());
+  };
+  sim.run();
+  out.draft_mean /= samples;
+  return out;
+}
+
+TEST(DarcyFloating, LowPermeabilityClumpFloatsAtItsArchimedesDraft) {
+  const Floating f = float_clump(0.01, 2.0);
+  std::printf(
+      "floating clump: start %.4f m, mean draft %.4f m, Archimedes %.4f m (%.2f %%), final "
+      "speed %.3g m/s\n",
+      f.draft_start, f.draft_mean, f.draft_expected,
+      100 * (f.draft_mean - f.draft_expected) / f.draft_expected, f.final_speed);
+  EXPECT_NEAR(f.draft_mean, f.draft_expected, 0.05 * f.draft_expected);  // the 5 %
+}
 }  // namespace
 }  // namespace upm::test

@@ -120,15 +120,25 @@ void Darcy<D>::setup(Scene<D>& sc) {
   fraction_ = &fluid_->template add<double>("solid_fraction", true);
   fluid_acc_ = &fluid_->template add<V>("darcy_acceleration", false);
   if (!implicit_ || buoyancy_) fluid_->acceleration_sources.push_back(fluid_acc_);
-  if (implicit_) fluid_v_prev_ = &fluid_->template add<V>("velocity_prev", false);
+  if (implicit_) {
+    fluid_v_prev_ = &fluid_->template add<V>("velocity_prev", false);
+    fluid_drag_ = &fluid_->template add<V>("drag_acceleration", false);
+    fluid_->drift_sources.push_back(fluid_drag_);
+  }
   for (auto& s : sc.sets) {
     if (s->kind() != SetKind::Solid) continue;
     Solid S;
     S.set = s.get();
     S.acc = &s->template add<V>("darcy_acceleration", false);
     if (!implicit_ || buoyancy_) s->acceleration_sources.push_back(S.acc);
-    if (implicit_) S.v_prev = &s->template add<V>("velocity_prev", false);
     S.rigid = s->rigid.enabled;
+    if (implicit_) {
+      S.v_prev = &s->template add<V>("velocity_prev", false);
+      if (!S.rigid) {
+        S.drag = &s->template add<V>("drag_acceleration", false);
+        s->drift_sources.push_back(S.drag);
+      }
+    }
     for (int d = 0; d < D; ++d)
       S.free_axis[d] = !S.rigid || s->rigid.translate[d];
     S.spin = S.rigid && s->rigid.rotate;
@@ -487,8 +497,47 @@ void Darcy<D>::copy_prev() {
     std::copy(S.set->velocity().begin(), S.set->velocity().end(), S.v_prev->begin());
 }
 
+// v* = v - dt/2 d_n: the drift's share of the last drag comes off before the new solve.
+template <int D>
+void Darcy<D>::remove_drift_drag(double dt) {
+  auto strip = [dt](std::vector<V>& v, std::vector<V>& d) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, v.size(), 4096), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+        v[i] -= 0.5 * dt * d[i];
+        d[i] = V::Zero();
+      }
+    });
+  };
+  strip(fluid_->velocity(), *fluid_drag_);
+  for (auto& S : solids_) {
+    if (!S.rigid) {
+      strip(S.set->velocity(), *S.drag);
+      continue;
+    }
+    RigidBody<D>& b = S.set->rigid;
+    b.V -= 0.5 * dt * S.body_drag;
+    if constexpr (D == 2) {
+      b.Omega -= 0.5 * dt * S.body_spin_drag;
+    } else if (b.rotate) {
+      b.L -= 0.5 * dt * S.body_spin_drag;
+      const Eigen::Matrix3d Ib =
+          Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(b.inertia_body.data());
+      const Eigen::Matrix3d Rm =
+          Eigen::Quaterniond(b.q[0], b.q[1], b.q[2], b.q[3]).toRotationMatrix();
+      b.Omega = (Rm * Ib * Rm.transpose()).ldlt().solve(b.L);
+    }
+    S.body_drag.setZero();
+    S.body_spin_drag.setZero();
+    auto& vs = S.set->velocity();
+    const auto& xs = S.set->position();
+    for (std::size_t j = 0; j < S.set->size(); ++j)
+      vs[j] = b.V + spin_cross<D>(b.Omega, xs[j] - b.X);
+  }
+}
+
 template <int D>
 void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
+  if (dt > 0.0) remove_drift_drag(dt);
   if (dt == 0.0 || pairs_.empty()) {
     copy_prev();
     return;
@@ -688,7 +737,9 @@ void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
                     [&](const auto& r) {
                       for (std::size_t q = r.begin(); q != r.end(); ++q) {
                         const Index i = f_coupled_[q];
-                        vf[i] = fv_[X][i] + shift;
+                        const V v_new = fv_[X][i] + shift;
+                        (*fluid_drag_)[i] = (v_new - vf[i]) / dt;
+                        vf[i] = v_new;
                         if (!vf[i].allFinite()) bad = true;
                       }
                     });
@@ -697,6 +748,7 @@ void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
     auto& vs = s.velocity();
     if (!S.rigid) {
       for (const Index j : S.coupled) {
+        (*S.drag)[j] = (S.v[X][j] - vs[j]) / dt;
         vs[j] = S.v[X][j];
         if (!vs[j].allFinite()) bad = true;
       }
@@ -704,12 +756,24 @@ void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
     }
     if (S.coupled.empty()) continue;
     RigidBody<D>& b = s.rigid;
-    const V dV = S.bv[X] - b.V;
-    b.F += b.mass * dV / dt;  // the drag's share of the body force, for the trajectory
+    // The drag's share of the body's acceleration: in A (and Alpha, or T) for the drift, in F
+    // for the trajectory.
+    S.body_drag = (S.bv[X] - b.V) / dt;
+    b.F += b.mass * S.body_drag;
+    b.A += S.body_drag;
     b.V = S.bv[X];
     if (S.spin) {
-      b.Omega = S.bw[X];
-      if constexpr (D == 3) b.L = S.inertia * b.Omega;
+      if constexpr (D == 2) {
+        S.body_spin_drag = (S.bw[X] - b.Omega) / dt;
+        b.Alpha += S.body_spin_drag;
+        b.Omega = S.bw[X];
+      } else {
+        const R L_new = S.inertia * S.bw[X];
+        S.body_spin_drag = (L_new - b.L) / dt;
+        b.T += S.body_spin_drag;
+        b.L = L_new;
+        b.Omega = S.bw[X];
+      }
     }
     const auto& xs = s.position();
     for (std::size_t j = 0; j < s.size(); ++j)
@@ -747,15 +811,31 @@ Json Darcy<D>::info() const {
 
 template <int D>
 Json Darcy<D>::save_state() const {
-  return {{"solves", solves_},
-          {"iterations", iterations_},
-          {"max_iterations", max_iterations_seen_},
-          {"z_max", z_max_},
-          {"pairs_max", pairs_max_}};
+  Json bodies = Json::object();
+  for (const auto& S : solids_)
+    if (S.rigid) {
+      Json a = Json::array(), w = Json::array();
+      for (int d = 0; d < D; ++d)
+        a.push_back(S.body_drag[d]);
+      for (int d = 0; d < S.body_spin_drag.size(); ++d)
+        w.push_back(S.body_spin_drag[d]);
+      bodies[S.set->name()] = {{"drag", a}, {"spin_drag", w}};
+    }
+  return {{"bodies", bodies},          {"solves", solves_},
+          {"iterations", iterations_}, {"max_iterations", max_iterations_seen_},
+          {"z_max", z_max_},           {"pairs_max", pairs_max_}};
 }
 
 template <int D>
 void Darcy<D>::load_state(const Json& s) {
+  for (auto& S : solids_)
+    if (S.rigid && s.at("bodies").contains(S.set->name())) {
+      const Json& b = s["bodies"][S.set->name()];
+      for (int d = 0; d < D; ++d)
+        S.body_drag[d] = b.at("drag").at(d).get<double>();
+      for (int d = 0; d < S.body_spin_drag.size(); ++d)
+        S.body_spin_drag[d] = b.at("spin_drag").at(d).get<double>();
+    }
   solves_ = s.at("solves").get<long long>();
   iterations_ = s.at("iterations").get<long long>();
   max_iterations_seen_ = s.at("max_iterations").get<long long>();

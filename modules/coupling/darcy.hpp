@@ -31,6 +31,11 @@
 // conjugate gradients over the coupled particles only, with rigid bodies as their V and Omega; a
 // rigid body's fixed axes stay fixed. Reductions are deterministic, so the iteration count and the
 // result do not depend on the thread count. v_n is kept in the field `velocity_prev`.
+// Positions: the drift moves particles with v_n + dt/2 (a_n + d_n), d_n the last solve's drag
+// acceleration (field `drag_acceleration`; for a rigid body, folded into its A and Alpha), and
+// the solve takes dt/2 d_n off again: velocities are those of the update above, and a particle
+// held by the drag against a large force (water under a floating body) does not creep dt^2 a / 2
+// per step into the solid.
 // scheme = "explicit": the drag is an ordinary acceleration at the half-step velocities, for
 //   comparison; it is stable only while z_F + z_P < 2 on every pair (about beta dt (1 + rho_F /
 //   rho_P) < 2 in a uniform mixture), and the run stops with a message before it diverges.
@@ -103,6 +108,9 @@ class Darcy final : public Module<D> {
     ParticleSet<D>* set = nullptr;
     std::vector<V>* acc = nullptr;     // darcy_acceleration
     std::vector<V>* v_prev = nullptr;  // velocity at the end of the last step
+    std::vector<V>* drag = nullptr;    // the last solve's drag acceleration (free sets)
+    V body_drag = V::Zero();           // a rigid body's: (V_{n+1} - V*) / dt
+    R body_spin_drag = R::Zero();      // and (Omega_{n+1} - Omega*) / dt (3D: of L)
     std::vector<Index> start;          // pairs of each slot (transpose): start[j] .. start[j+1]
     std::vector<Index> pairs;          // indices into pairs_, by slot then fluid slot
     std::vector<Index> coupled;        // slots with at least one pair
@@ -135,6 +143,7 @@ class Darcy final : public Module<D> {
   void precondition(int src, int dst);
   void mask(int s);  // zeroes a rigid body's fixed axes
   void copy_prev();
+  void remove_drift_drag(double dt);
 
   // Parameters.
   double K_, eta_, beta_, tol_;
@@ -145,6 +154,7 @@ class Darcy final : public Module<D> {
   ParticleSet<D>* fluid_ = nullptr;
   std::vector<V>* fluid_acc_ = nullptr;
   std::vector<V>* fluid_v_prev_ = nullptr;
+  std::vector<V>* fluid_drag_ = nullptr;
   std::vector<double>* fraction_ = nullptr;
   std::vector<double>* pressure_ = nullptr;
   std::vector<Solid> solids_;

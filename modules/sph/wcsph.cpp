@@ -73,6 +73,11 @@ Json WcSph<D>::parameters(int) {
        {"negative_pressure",
         schema::string("fluid pressure below zero: keep it (tension) or clip it to zero", "clip",
                        {"keep", "clip"})},
+       {"still_water_level",
+        schema::number({.doc = "initial pressure from one still-water level, P = rho0 g (level - "
+                               "z), instead of each column's own top (for water under a floating "
+                               "or partly immersed body)",
+                        .unit = "m"})},
        {"density_limit",
         schema::number({.doc = "compression rho/rho0 - 1 above which the run is stopped as "
                                "unstable; expansion is floored at rho0 (1 - limit)",
@@ -94,6 +99,10 @@ WcSph<D>::WcSph(const Json& p, const Json& scene) {
   density_limit_ = p["density_limit"].get<double>();
   clip_negative_ = p["negative_pressure"] == "clip";
   if (p.contains("c0")) c0_given_ = p["c0"].get<double>();
+  if (p.contains("still_water_level")) {
+    level_given_ = true;
+    level_ = p["still_water_level"].get<double>();
+  }
   if (p.contains("expected_max_velocity"))
     v_expected_given_ = p["expected_max_velocity"].get<double>();
   dx_ = scene["spacing"].get<double>();
@@ -160,7 +169,8 @@ void WcSph<D>::setup(Scene<D>& sc) {
                       "cannot derive a speed of sound without gravity: give c0");
   B_ = rho0_ * c0_ * c0_ / gamma_;
   for (std::size_t i = 0; i < n; ++i) {
-    const double p = gmag > 0 ? rho0_ * gmag * (surface[column(x[i])] - x[i][D - 1]) : 0.0;
+    const double top = level_given_ ? level_ : surface[column(x[i])];
+    const double p = gmag > 0 ? rho0_ * gmag * std::max(0.0, top - x[i][D - 1]) : 0.0;
     const double rho = rho0_ * std::pow(1.0 + p / B_, 1.0 / gamma_);
     fluid_->density()[i] = rho;
     fluid_->mass()[i] = rho * std::pow(dx_, D);

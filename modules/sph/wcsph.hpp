@@ -28,7 +28,8 @@
 //   density floored at rho0: a free surface carries no tension, and a splash re-entering the bulk
 //   or meeting a wall builds pressure at once. With "keep", the density is floored at
 //   rho0 (1 - density_limit) instead. Compression beyond density_limit stops the run.
-// Initial state: hydrostatic, P = rho0 |g| (surface - z) column by column, rho from the inverse
+// Initial state: hydrostatic, P = rho0 |g| (surface - z) column by column (or from one
+//   still_water_level for all columns, for water under a floating body), rho from the inverse
 //   Tait relation, mass rho dx^D, so a scene at rest starts at rest.
 // Speed of sound: c0 if given, else 10 max(v_expected, sqrt(|g| H)), H the fluid's height range and
 //   v_expected = max(sqrt(2 |g| H), initial speeds) unless given.
@@ -91,6 +92,8 @@ class WcSph final : public Module<D> {
   double gamma_, nu_, alpha_, delta_, density_limit_;
   double c0_given_ = 0, v_expected_given_ = 0;
   bool clip_negative_ = false;
+  bool level_given_ = false;
+  double level_ = 0;
   // Derived.
   double h_, dx_, rho0_ = 1000, c0_ = 0, B_ = 0, H_ = 0, v_expected_ = 0;
   V g_;

@@ -1,0 +1,147 @@
+#!/usr/bin/env python3
+"""Scott Russell's wave generator: calibration, validation, resolution and sensitivity studies.
+
+Runs build/apps/upm-engine on configs/scott_russell_d*.json with --set overrides and collects
+first_crest_amplitude_m, the box's final position and peak speed, the wall time and the time
+steps from each run's summary.json into a CSV (one row per run, with the settings).
+
+  tools/scott_russell.py calibrate   [--heights 0.2 0.3 0.4 0.5]   box height at d = 0.21 m
+  tools/scott_russell.py validate    [--height H]                    the three depths
+  tools/scott_russell.py resolution  [--spacings 0.01 0.005 0.0025]  d = 0.21 m
+  tools/scott_russell.py sensitivity                                 release height, K, eta
+
+Common options: --engine PATH, --out DIR (runs go to DIR/<name>), --csv FILE, --threads N.
+The box height of the shipped configs is read from them unless --height is given.
+"""
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DEPTHS = {"d0116": 0.116, "d0210": 0.21, "d0288": 0.288}
+REFERENCE = os.path.join(ROOT, "..", "shared", "reference", "monaghan_kos_2000_amplitudes.csv")
+
+
+def reference():
+    rows = {}
+    with open(REFERENCE) as f:
+        for line in f:
+            if line.startswith("#") or line.startswith("depth_m"):
+                continue
+            d, a, e, j = line.strip().split(",")
+            rows[round(float(d), 3)] = (float(a), float(e), float(j))
+    return rows
+
+
+def config_height(tag):
+    with open(os.path.join(ROOT, "configs", "scott_russell_%s.json" % tag)) as f:
+        cfg = json.load(f)
+    b = cfg["sets"]["box"]["blocks"][0]
+    return b["max"][1] - b["min"][1]
+
+
+def run(args, tag, name, height=None, release=0.0, spacing=None, extra=()):
+    """One run; returns a dict of settings and results."""
+    depth = DEPTHS[tag]
+    height = config_height(tag) if height is None else height
+    out = os.path.join(args.out, name)
+    sets = ["/sets/box/blocks/0/min/1=%r" % (depth + release),
+            "/sets/box/blocks/0/max/1=%r" % (depth + release + height)]
+    if spacing is not None:
+        sets.append("/spacing=%r" % spacing)
+    sets += list(extra)
+    cmd = [args.engine, "--config", os.path.join(ROOT, "configs", "scott_russell_%s.json" % tag),
+           "--out", out, "--threads", str(args.threads)]
+    for s in sets:
+        cmd += ["--set", s]
+    t0 = time.time()
+    proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    wall = time.time() - t0
+    row = {"name": name, "depth_m": depth, "box_height_m": height, "release_m": release,
+           "spacing_m": spacing or 0.005, "settings": " ".join(extra), "status": "failed",
+           "first_crest_amplitude_m": "", "first_crest_x_m": "", "first_crest_time_s": "",
+           "box_final_bottom_m": "", "box_peak_speed_m_per_s": "", "wall_time_s": round(wall, 1),
+           "dt_min_s": "", "dt_max_s": "", "steps": "", "particles": ""}
+    summary_path = os.path.join(out, "summary.json")
+    if proc.returncode != 0 or not os.path.exists(summary_path):
+        sys.stderr.write(proc.stdout[-2000:])
+        return row
+    with open(summary_path) as f:
+        s = json.load(f)
+    row.update({"status": s["status"], "first_crest_amplitude_m": s.get("first_crest_amplitude_m"),
+                "first_crest_x_m": s.get("first_crest_x_m"),
+                "first_crest_time_s": s.get("first_crest_time_s"),
+                "wall_time_s": round(s["wall_time_s"], 1), "dt_min_s": s["dt_s"]["min"],
+                "dt_max_s": s["dt_s"]["max"], "steps": s["steps"], "particles": s["particles"]})
+    with open(os.path.join(out, "box_trajectory.csv")) as f:
+        traj = list(csv.DictReader(f))
+    row["box_final_bottom_m"] = round(float(traj[-1]["y_m"]) - height / 2, 4)
+    row["box_peak_speed_m_per_s"] = round(max(abs(float(r["vy_m_per_s"])) for r in traj), 3)
+    return row
+
+
+def write(args, rows):
+    if not rows:
+        return
+    with open(args.csv, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        w.writerows(rows)
+    print("wrote", args.csv)
+
+
+def report(row):
+    print("%-28s a = %-8s box bottom %-8s peak %-6s m/s  wall %6.1f s  dt %s..%s" % (
+        row["name"], row["first_crest_amplitude_m"], row["box_final_bottom_m"],
+        row["box_peak_speed_m_per_s"], row["wall_time_s"], row["dt_min_s"], row["dt_max_s"]),
+        flush=True)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("study", choices=["calibrate", "validate", "resolution", "sensitivity"])
+    p.add_argument("--engine", default=os.path.join(ROOT, "build", "apps", "upm-engine"))
+    p.add_argument("--out", default="scott_russell_runs")
+    p.add_argument("--csv", default=None)
+    p.add_argument("--threads", type=int, default=os.cpu_count())
+    p.add_argument("--height", type=float, default=None)
+    p.add_argument("--heights", type=float, nargs="+", default=[0.2, 0.3, 0.4, 0.5])
+    p.add_argument("--spacings", type=float, nargs="+", default=[0.01, 0.005, 0.0025])
+    args = p.parse_args()
+    args.csv = args.csv or "scott_russell_%s.csv" % args.study
+    rows = []
+    if args.study == "calibrate":
+        for h in args.heights:
+            rows.append(run(args, "d0210", "calibrate_H%.3f" % h, height=h))
+            report(rows[-1])
+    elif args.study == "validate":
+        ref = reference()
+        for tag, d in DEPTHS.items():
+            rows.append(run(args, tag, "validate_" + tag, height=args.height))
+            a, e, j = ref[round(d, 3)]
+            rows[-1].update({"measured_m": a, "error_band_m": e, "jiang_m": j})
+            report(rows[-1])
+    elif args.study == "resolution":
+        for dx in args.spacings:
+            rows.append(run(args, "d0210", "resolution_dx%g" % dx, height=args.height, spacing=dx))
+            report(rows[-1])
+    else:
+        cases = [("release_+0.01m", dict(release=0.01)), ("release_+0.02m", dict(release=0.02)),
+                 ("K_0.005", dict(extra=["/modules/coupling/darcy/permeability=0.005"])),
+                 ("K_0.02", dict(extra=["/modules/coupling/darcy/permeability=0.02"])),
+                 ("eta_0.5", dict(extra=["/modules/coupling/darcy/eta=0.5"])),
+                 ("eta_2", dict(extra=["/modules/coupling/darcy/eta=2.0"]))]
+        rows.append(run(args, "d0210", "baseline", height=args.height))
+        report(rows[-1])
+        for name, kw in cases:
+            rows.append(run(args, "d0210", name, height=args.height, **kw))
+            report(rows[-1])
+    write(args, rows)
+
+
+if __name__ == "__main__":
+    main()
