@@ -1,11 +1,14 @@
 #include "modules/dem/hertz_mindlin.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <oneapi/tbb/parallel_for.h>
 
 #include <Eigen/Geometry>
 
 #include <atomic>
 #include <cmath>
+#include <set>
 #include <numbers>
 #include <sstream>
 
@@ -253,6 +256,68 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
     }
 }
 
+// A rigid clump has no internal contacts: its stiffest mode is the whole body (effective mass
+// m_eff = 1 / (1/M + r_max^2 / I_min) with rotation, M without) on the springs of the particles
+// that can touch something, at most those on its surface (N_s of them, a lattice neighbour site
+// empty). Its contact limit is a single particle's times sqrt(m_eff / (N_s m)).
+template <int D>
+double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s) const {
+  const auto& x = s.position();
+  const auto& m = s.mass();
+  const std::size_t n = s.size();
+  if (n == 0) return 1.0;
+  std::set<std::array<long, D>> sites;
+  auto site = [&](const V& p) {
+    std::array<long, D> c;
+    for (int d = 0; d < D; ++d)
+      c[d] = std::lround(p[d] / dx_ - 0.5);
+    return c;
+  };
+  for (std::size_t i = 0; i < n; ++i)
+    sites.insert(site(x[i]));
+  double M = 0, m_max = 0;
+  V X = V::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    M += m[i];
+    X += m[i] * x[i];
+    m_max = std::max(m_max, m[i]);
+  }
+  X /= M;
+  std::size_t surface = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto c = site(x[i]);
+    bool open = false;
+    for (int d = 0; d < D && !open; ++d)
+      for (int step : {-1, 1}) {
+        auto nb = c;
+        nb[d] += step;
+        open = open || !sites.count(nb);
+      }
+    surface += open;
+  }
+  double m_eff = M;
+  if (s.rigid.rotate) {
+    double r2 = 0;
+    Eigen::Matrix<double, D == 2 ? 1 : 3, D == 2 ? 1 : 3> I;
+    I.setZero();
+    for (std::size_t i = 0; i < n; ++i) {
+      const V r = x[i] - X;
+      r2 = std::max(r2, r.squaredNorm());
+      const double own = 0.4 * m[i] * radius_ * radius_;
+      if constexpr (D == 2) {
+        I(0, 0) += m[i] * r.squaredNorm() + own;
+      } else {
+        I += m[i] * (r.squaredNorm() * Eigen::Matrix3d::Identity() - r * r.transpose()) +
+             own * Eigen::Matrix3d::Identity();
+      }
+    }
+    double I_min = I(0, 0);
+    if constexpr (D == 3) I_min = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(I).eigenvalues()[0];
+    m_eff = 1.0 / (1.0 / M + r2 / I_min);
+  }
+  return std::sqrt(m_eff / (static_cast<double>(std::max<std::size_t>(surface, 1)) * m_max));
+}
+
 template <int D>
 void HertzMindlin<D>::setup(Scene<D>& sc) {
   for (std::size_t k = 0; k < solid_names_.size(); ++k) {
@@ -283,6 +348,7 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
       inertia[i] = 0.4 * s->mass()[i] * radius_ * radius_;
     ss.t_rayleigh = std::numbers::pi * radius_ * std::sqrt(rho_eff / ss.material.G) /
                     (0.1631 * ss.material.nu + 0.8766);
+    if (s->rigid.enabled) ss.t_rayleigh *= rigid_factor(*s);
     solids_.push_back(std::move(ss));
   }
 }

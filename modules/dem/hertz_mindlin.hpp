@@ -32,7 +32,8 @@
 //   (a vertex contact counts once, and only when no segment next to it touches the particle),
 //   in 3D the tanks' inner faces.
 // Time step: the Rayleigh time t_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), times /time/cfl; no
-//   sub-cycling (in the coupled scenes the SPH step is the smaller one).
+//   sub-cycling. A rigid clump (no internal contacts) gets t_R sqrt(m_eff / (N_s m)): its whole
+//   mass (m_eff, less with rotation) on the springs of its N_s surface particles.
 //
 // Parameters (/modules/dem/hertz_mindlin): materials/<set> (youngs_modulus [Pa], poisson [-],
 //   mass), materials/walls (rigid, or youngs_modulus and poisson), interactions [{sets, friction,
@@ -117,6 +118,7 @@ class HertzMindlin final : public Module<D> {
     double t_rayleigh;
   };
   const PairLaw& law(std::size_t a, std::size_t b) const { return laws_[a * n_mat_ + b]; }
+  double rigid_factor(const ParticleSet<D>& s) const;
 
   schema::Json params_;
   double dx_, radius_, max_overlap_, thickness_;
