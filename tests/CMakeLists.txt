@@ -50,3 +50,17 @@ add_executable(test_darcy test_darcy.cpp)
 target_link_libraries(test_darcy PRIVATE upm_modules upm_engine GTest::gtest GTest::gtest_main)
 target_compile_definitions(test_darcy PRIVATE ${UPM_TEST_DEFINES})
 gtest_discover_tests(test_darcy PROPERTIES LABELS "coupling" DISCOVERY_TIMEOUT 60)
+
+# Scott Russell's wave generator: a reduced-resolution case in the default suite (`coupling`), the
+# paper's spacing and the resolution study under `validation`.
+add_executable(test_scott_russell test_scott_russell.cpp)
+target_link_libraries(test_scott_russell PRIVATE upm_modules upm_engine GTest::gtest
+                                                 GTest::gtest_main)
+target_compile_definitions(test_scott_russell PRIVATE ${UPM_TEST_DEFINES})
+gtest_discover_tests(test_scott_russell PROPERTIES LABELS "coupling" DISCOVERY_TIMEOUT 60)
+add_executable(test_scott_russell_validation test_scott_russell_validation.cpp)
+target_link_libraries(test_scott_russell_validation PRIVATE upm_modules upm_engine GTest::gtest
+                                                            GTest::gtest_main)
+target_compile_definitions(test_scott_russell_validation PRIVATE ${UPM_TEST_DEFINES})
+gtest_discover_tests(test_scott_russell_validation PROPERTIES LABELS "validation" TIMEOUT 3600
+                     DISCOVERY_TIMEOUT 60)

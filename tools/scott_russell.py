@@ -9,6 +9,7 @@ steps from each run's summary.json into a CSV (one row per run, with the setting
   tools/scott_russell.py validate    [--height H]                    the three depths
   tools/scott_russell.py resolution  [--spacings 0.01 0.005 0.0025]  d = 0.21 m
   tools/scott_russell.py sensitivity                                 release height, K, eta
+  tools/scott_russell.py plot --calibration C.csv --validation V.csv --png OUT.png
 
 Common options: --engine PATH, --out DIR (runs go to DIR/<name>), --csv FILE, --threads N.
 The box height of the shipped configs is read from them unless --height is given.
@@ -101,9 +102,55 @@ def report(row):
         flush=True)
 
 
+def read_csv(path):
+    with open(path) as f:
+        return [r for r in csv.DictReader(f) if r["status"] == "completed"]
+
+
+def plot(args):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ref = reference()
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    if args.calibration:
+        rows = read_csv(args.calibration)
+        h = [float(r["box_height_m"]) for r in rows]
+        a = [float(r["first_crest_amplitude_m"]) for r in rows]
+        m, e, _ = ref[0.21]
+        ax1.axhspan(m - e, m + e, color="0.85", label="measured at d = 0.21 m (band)")
+        ax1.axhline(m, color="0.5", lw=1)
+        ax1.plot(h, a, "o-", label="UPM, dx = 0.005 m")
+        chosen = config_height("d0210")
+        ax1.axvline(chosen, color="C3", ls="--", label="chosen H = %.3f m" % chosen)
+        ax1.set_xlabel("box height H [m]")
+        ax1.set_ylabel("first-crest amplitude [m]")
+        ax1.set_title("Calibration (d = 0.21 m)")
+        ax1.legend(fontsize=8)
+    if args.validation:
+        rows = read_csv(args.validation)
+        d = sorted(ref)
+        ax2.errorbar(d, [ref[x][0] for x in d], yerr=[ref[x][1] for x in d], fmt="ks", capsize=4,
+                     label="Monaghan & Kos (2000)")
+        ax2.plot(d, [ref[x][2] for x in d], "^", color="C2", label="Jiang et al. (paper)")
+        ax2.plot([float(r["depth_m"]) for r in rows],
+                 [float(r["first_crest_amplitude_m"]) for r in rows], "o", color="C0",
+                 label="UPM, dx = 0.005 m")
+        ax2.set_xlabel("still-water depth d [m]")
+        ax2.set_ylabel("first-crest amplitude [m]")
+        ax2.set_title("Validation (0.116, 0.288 m) and calibration (0.21 m)")
+        ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(args.png, dpi=110)
+    print("wrote", args.png)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("study", choices=["calibrate", "validate", "resolution", "sensitivity"])
+    p.add_argument("study", choices=["calibrate", "validate", "resolution", "sensitivity", "plot"])
+    p.add_argument("--calibration", default=None)
+    p.add_argument("--validation", default=None)
+    p.add_argument("--png", default="scott_russell.png")
     p.add_argument("--engine", default=os.path.join(ROOT, "build", "apps", "upm-engine"))
     p.add_argument("--out", default="scott_russell_runs")
     p.add_argument("--csv", default=None)
@@ -113,6 +160,9 @@ def main():
     p.add_argument("--spacings", type=float, nargs="+", default=[0.01, 0.005, 0.0025])
     args = p.parse_args()
     args.csv = args.csv or "scott_russell_%s.csv" % args.study
+    if args.study == "plot":
+        plot(args)
+        return
     rows = []
     if args.study == "calibrate":
         for h in args.heights:

@@ -1,0 +1,21 @@
+// Scott Russell's wave generator at a reduced resolution (dx = 0.01 m, in the default suite):
+// the d = 0.21 m case runs through the whole coupled pipeline (SPH, DEM contact of the rigid box
+// with the tank, Darcy drag, wave gauges) and its first crest is within a band around the
+// measurement (see the tolerance below); the box sinks to the floor and stops.
+#include "scott_russell.hpp"
+
+namespace upm::test {
+namespace {
+
+TEST(ScottRussell, ReducedResolutionFirstCrest) {
+  const ScottRussell r = run_scott_russell("d0210", {"/spacing=0.01"});
+  // At dx = 0.01 m the crest differs from the paper-spacing one by the amount the resolution
+  // study measures (docs/scott_russell.md); the band is the experiment's +-0.01 m plus that.
+  EXPECT_NEAR(r.amplitude, r.measured, r.error + 0.01);
+  EXPECT_GE(r.crest_x, 0.6 - 1e-9);
+  EXPECT_LE(r.crest_time, 1.2);
+  EXPECT_NEAR(r.box_bottom, 0.0, 0.01);  // on the floor (a box of 816 kg/m^3 with K = 0.01 m/s)
+}
+
+}  // namespace
+}  // namespace upm::test
