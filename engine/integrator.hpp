@@ -105,7 +105,7 @@ class LeapfrogKDK {
             val[i] += 0.5 * dt * (rate[i] - old[i]);
         }
       });
-      if (s.rigid.enabled) kick_rigid(s, dt);
+      if (s.rigid.enabled) kick_rigid(sc, s, dt);
     }
     // Stiff terms (the Darcy drag) are solved implicitly, together with the accelerations above.
     for (auto& m : sc.modules)
@@ -179,7 +179,13 @@ class LeapfrogKDK {
     }
   }
 
-  void kick_rigid(ParticleSet<D>& s, double dt) {
+  // Every sum over the body's particles runs in (cell, id) order, not memory order, so reorders
+  // and resumes do not change a bit.
+  void kick_rigid(const Scene<D>& sc, ParticleSet<D>& s, double dt) {
+    const auto& order = sc.cells(s).sorted;
+    auto ordered_sum = [&](auto&& term) {
+      return deterministic_sum(order.size(), [&](std::size_t k) { return term(order[k]); });
+    };
     RigidBody<D>& b = s.rigid;
     const auto& x = s.position();
     const auto& a = s.acceleration();
@@ -187,24 +193,21 @@ class LeapfrogKDK {
     const std::vector<double>* inertia =
         s.has("inertia") ? &s.template get<double>("inertia") : nullptr;
     if (!b.initialised) {  // at t = 0, after every module's set-up
-      b.mass = deterministic_sum(s.size(), [&](std::size_t i) { return m[i]; });
+      b.mass = ordered_sum([&](std::size_t i) { return m[i]; });
       for (int d = 0; d < D; ++d) {
-        b.X[d] =
-            deterministic_sum(s.size(), [&](std::size_t i) { return m[i] * x[i][d]; }) / b.mass;
-        b.V[d] =
-            deterministic_sum(s.size(), [&](std::size_t i) { return m[i] * s.velocity()[i][d]; }) /
-            b.mass;
+        b.X[d] = ordered_sum([&](std::size_t i) { return m[i] * x[i][d]; }) / b.mass;
+        b.V[d] = ordered_sum([&](std::size_t i) { return m[i] * s.velocity()[i][d]; }) / b.mass;
       }
       for (std::size_t i = 0; i < s.size(); ++i)
         (*b.offset)[i] = x[i] - b.X;
       // Inertia about the centre, with the particles' own spin inertia.
-      b.inertia = deterministic_sum(s.size(), [&](std::size_t i) {
+      b.inertia = ordered_sum([&](std::size_t i) {
         return m[i] * (x[i] - b.X).squaredNorm() + (inertia ? (*inertia)[i] : 0.0);
       });
       if constexpr (D == 3)  // I = sum m (|r|^2 1 - r r^T) + the particles' own (2/5 m r^2) 1
         for (int p = 0; p < 3; ++p)
           for (int c = 0; c < 3; ++c)
-            b.inertia_body[3 * p + c] = deterministic_sum(s.size(), [&](std::size_t i) {
+            b.inertia_body[3 * p + c] = ordered_sum([&](std::size_t i) {
               const Vec<D> r = x[i] - b.X;
               const double diag = p == c ? r.squaredNorm() : 0.0;
               return m[i] * (diag - r[p] * r[c]) + (p == c && inertia ? (*inertia)[i] : 0.0);
@@ -213,7 +216,7 @@ class LeapfrogKDK {
       const auto& v = s.velocity();
       const auto* w = s.angular_velocity;
       if constexpr (D == 2) {
-        const double Lz = deterministic_sum(s.size(), [&](std::size_t i) {
+        const double Lz = ordered_sum([&](std::size_t i) {
           const Vec<D> r = x[i] - b.X, u = v[i] - b.V;
           return m[i] * (r.x() * u.y() - r.y() * u.x()) +
                  (inertia && w ? (*inertia)[i] * (*w)[i][0] : 0.0);
@@ -221,7 +224,7 @@ class LeapfrogKDK {
         b.Omega[0] = b.rotate ? Lz / b.inertia : 0.0;
       } else {
         for (int d = 0; d < 3; ++d)
-          b.L[d] = deterministic_sum(s.size(), [&](std::size_t i) {
+          b.L[d] = ordered_sum([&](std::size_t i) {
             const Vec<D> r = x[i] - b.X;
             return r.cross(m[i] * (v[i] - b.V))[d] +
                    (inertia && w ? (*inertia)[i] * (*w)[i][d] : 0.0);
@@ -233,7 +236,7 @@ class LeapfrogKDK {
     }
     Vec<D> F;
     for (int d = 0; d < D; ++d)
-      F[d] = deterministic_sum(s.size(), [&](std::size_t i) { return m[i] * a[i][d]; });
+      F[d] = ordered_sum([&](std::size_t i) { return m[i] * a[i][d]; });
     b.F = F;
     b.A = F / b.mass;
     for (int d = 0; d < D; ++d)
@@ -242,7 +245,7 @@ class LeapfrogKDK {
     if (b.rotate) {
       if constexpr (D == 2) {
         const auto* alpha = s.angular_acceleration;
-        const double T = deterministic_sum(s.size(), [&](std::size_t i) {
+        const double T = ordered_sum([&](std::size_t i) {
           const Vec<D> r = x[i] - b.X;
           const double own = (inertia && alpha) ? (*inertia)[i] * (*alpha)[i][0] : 0.0;
           return m[i] * (r.x() * a[i].y() - r.y() * a[i].x()) + own;
@@ -251,7 +254,7 @@ class LeapfrogKDK {
       } else {
         const auto* alpha = s.angular_acceleration;
         for (int d = 0; d < 3; ++d)
-          b.T[d] = deterministic_sum(s.size(), [&](std::size_t i) {
+          b.T[d] = ordered_sum([&](std::size_t i) {
             const Vec<D> tq = (x[i] - b.X).cross(m[i] * a[i]);
             return tq[d] + ((inertia && alpha) ? (*inertia)[i] * (*alpha)[i][d] : 0.0);
           });

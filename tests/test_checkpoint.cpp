@@ -108,6 +108,31 @@ TEST(Checkpoint, DemContactHistorySurvivesSigkillAndResume) {
     ASSERT_EQ(read_file(fa[k]), read_file(fb[k])) << fa[k];
 }
 
+// The coupled state (the Darcy drag's carried velocities and accelerations, the rigid box, its
+// contacts with the tank, the wave gauges' series) survives a kill and resume.
+TEST(Checkpoint, CoupledSceneSurvivesSigkillAndResume) {
+  TempDir tmp;
+  const std::string cfg = std::string(UPM_CONFIG_DIR) + "/scott_russell_d0210.json";
+  const std::string args =
+      " --set /spacing=0.01 --set /time/end=0.2 --set /output/interval=0.02"
+      " --set /output/checkpoint_interval=0.04";
+  const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
+  auto r = run_engine("--config " + cfg + args + " --out " + full.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  run_and_kill("--config " + cfg + args + " --out " + part.string(), SIGKILL,
+               [&] { return checkpoint_count(part) >= 2; });
+  ASSERT_FALSE(fs::exists(part / "summary.json"));
+  ASSERT_EQ(run_engine("--resume " + part.string()).code, 0);
+  expect_same_frames_of(full, part, "fluid");
+  expect_same_frames_of(full, part, "box");
+  EXPECT_EQ(read_file(full / "box_trajectory.csv"), read_file(part / "box_trajectory.csv"));
+  EXPECT_EQ(read_file(full / "wave_gauges.csv"), read_file(part / "wave_gauges.csv"));
+  const Json a = Json::parse(read_file(full / "summary.json"));
+  const Json b = Json::parse(read_file(part / "summary.json"));
+  EXPECT_EQ(a["first_crest_amplitude_m"], b["first_crest_amplitude_m"]);
+  EXPECT_EQ(a["modules"]["coupling/darcy"]["solves"], b["modules"]["coupling/darcy"]["solves"]);
+}
+
 // A rigid clump: its body state and trajectory rows survive a kill and resume.
 TEST(Checkpoint, RigidBodySurvivesSigkillAndResume) {
   TempDir tmp;
@@ -202,6 +227,9 @@ TEST(Determinism, EveryShippedSceneIsThreadCountIndependent) {
       {"hydrostatic.json", " --set /spacing=0.02 --set /time/end=0.2"},
       {"dam_break.json", " --set /spacing=0.0028575 --set /time/end=0.1"},
       {"granular_collapse.json", " --set /spacing=0.01 --set /time/end=0.1"},
+      {"scott_russell_d0116.json", " --set /spacing=0.01 --set /time/end=0.05"},
+      {"scott_russell_d0210.json", " --set /spacing=0.01 --set /time/end=0.05"},
+      {"scott_russell_d0288.json", " --set /spacing=0.01 --set /time/end=0.05"},
   };
   for (const auto& [name, args] : scenes) {
     TempDir tmp;
@@ -216,6 +244,10 @@ TEST(Determinism, EveryShippedSceneIsThreadCountIndependent) {
     ASSERT_EQ(fa.size(), fb.size()) << name;
     for (std::size_t k = 0; k < fa.size(); ++k)
       ASSERT_EQ(read_file(fa[k]), read_file(fb[k])) << name << " " << fa[k];
+    for (const char* csv : {"wave_gauges.csv", "box_trajectory.csv"}) {
+      if (!fs::exists(tmp.path() / "1" / csv)) continue;
+      EXPECT_EQ(read_file(tmp.path() / "1" / csv), read_file(tmp.path() / "2" / csv)) << csv;
+    }
   }
   // Every shipped scene is covered.
   std::size_t shipped = 0;

@@ -365,5 +365,36 @@ TEST(DarcyFloating, LowPermeabilityClumpFloatsAtItsArchimedesDraft) {
       100 * (f.draft_mean - f.draft_expected) / f.draft_expected, f.final_speed);
   EXPECT_NEAR(f.draft_mean, f.draft_expected, 0.05 * f.draft_expected);  // the 5 %
 }
+
+// The drag's sums run in (cell, id) order: memory reorders (and so resumes) do not change a bit.
+TEST(DarcyDeterminism, ReorderIntervalDoesNotChangeResults) {
+  auto run = [](int interval) {
+    Json doc = base_scene(0.01, {-0.5, -0.5}, {0.7, 0.5}, 0.02, 1e-3);
+    doc["neighbours"] = {{"reorder_interval", interval}};
+    doc["sets"]["fluid"] = {{"density", 1000.0},
+                            {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.2, 0.2}}}}}};
+    doc["sets"]["grains"] = {
+        {"density", 2100.0},
+        {"blocks", {{{"min", {-0.03, 0.03}}, {"max", {0.05, 0.09}}, {"velocity", {1.0, 0.0}}}}}};
+    doc["sets"]["box"] = {
+        {"density", 816.0},
+        {"blocks", {{{"min", {0.12, 0.1}}, {"max", {0.24, 0.16}}, {"velocity", {-1.0, 0.5}}}}},
+        {"rigid", {{"translation", "free"}, {"rotation", true}}}};
+    doc["modules"]["sph"]["wcsph"] = Json::object();
+    doc["modules"]["coupling"]["darcy"] = {{"permeability", 1e-4}};
+    const Registry& reg = registry();
+    Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+    sim.run();
+    std::map<std::pair<std::string, Id>, Vec<2>> v;
+    for (const auto& s : sim.scene().sets)
+      for (std::size_t i = 0; i < s->size(); ++i)
+        v[{s->name(), s->id()[i]}] = s->velocity()[i];
+    return v;
+  };
+  const auto a = run(1), b = run(1000);
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [key, v] : a)
+    ASSERT_EQ(v, b.at(key)) << key.first << " " << key.second;
+}
 }  // namespace
 }  // namespace upm::test

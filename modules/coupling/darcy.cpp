@@ -195,29 +195,37 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
       S_F[i] = sum;
     }
   });
+  // Canonical orders, (cell, id) from the neighbour grid, so that no sum depends on the memory
+  // order of the particles (which reorders and resumes change).
   f_coupled_.clear();
-  for (std::size_t i = 0; i < n; ++i)
-    if (f_start_[i + 1] > f_start_[i]) f_coupled_.push_back(static_cast<Index>(i));
-  // The transpose, per solid set, in fluid-slot order.
+  for (const Index i : sc.cells(*fluid_).sorted)
+    if (f_start_[i + 1] > f_start_[i]) f_coupled_.push_back(i);
+  // The transpose, per solid set: each solid particle's pairs in canonical fluid order.
   for (std::uint32_t k = 0; k < solids_.size(); ++k) {
     Solid& S = solids_[k];
     const std::size_t ns = S.set->size();
     S.start.assign(ns + 1, 0);
-    for (const Pair& p : pairs_)
-      if (p.k == k) ++S.start[p.j + 1];
+    for (const Index i : f_coupled_)
+      for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p)
+        if (pairs_[p].k == k) ++S.start[pairs_[p].j + 1];
     for (std::size_t j = 0; j < ns; ++j)
       S.start[j + 1] += S.start[j];
     S.pairs.resize(S.start[ns]);
     std::vector<Index> fill(S.start.begin(), S.start.end() - 1);
-    S.c_total = 0;
-    for (std::size_t q = 0; q < pairs_.size(); ++q)
-      if (pairs_[q].k == k) {
-        S.pairs[fill[pairs_[q].j]++] = static_cast<Index>(q);
-        S.c_total += pairs_[q].c;
-      }
+    for (const Index i : f_coupled_)
+      for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p)
+        if (pairs_[p].k == k) S.pairs[fill[pairs_[p].j]++] = p;
     S.coupled.clear();
-    for (std::size_t j = 0; j < ns; ++j)
-      if (S.start[j + 1] > S.start[j]) S.coupled.push_back(static_cast<Index>(j));
+    S.body_pairs.clear();
+    S.c_total = 0;
+    for (const Index j : sc.cells(*S.set).sorted) {
+      if (S.start[j + 1] == S.start[j]) continue;
+      S.coupled.push_back(j);
+      for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
+        S.body_pairs.push_back(S.pairs[t]);
+        S.c_total += pairs_[S.pairs[t]].c;
+      }
+    }
   }
 }
 
@@ -389,8 +397,8 @@ void Darcy<D>::apply(double dt, int src, int dst) {
     const RigidBody<D>& b = S.set->rigid;
     const auto& xs = S.set->position();
     using FT = Eigen::Matrix<double, D + R::RowsAtCompileTime, 1>;
-    const FT ft = deterministic_accumulate(S.pairs.size(), FT(FT::Zero()), [&](std::size_t t) {
-      const Pair& pr = pairs_[S.pairs[t]];
+    const FT ft = deterministic_accumulate(S.body_pairs.size(), FT(FT::Zero()), [&](std::size_t t) {
+      const Pair& pr = pairs_[S.body_pairs[t]];
       const V f = pr.theta * pr.c * (xf[pr.f] - solid_velocity(S, pr.j, src));
       FT out;
       out << f, torque<D>(xs[pr.j] - b.X, f);
@@ -722,7 +730,7 @@ void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
       lost += S.bv[Q];
       for (int d = 0; d < D; ++d)
         if (!S.free_axis[d])
-          for (const Index t : S.pairs)
+          for (const Index t : S.body_pairs)
             response[d] += dt * pairs_[t].theta * pairs_[t].c;
     } else {
       lost += deterministic_accumulate(S.coupled.size(), V(V::Zero()),

@@ -113,7 +113,8 @@ class Darcy final : public Module<D> {
     R body_spin_drag = R::Zero();      // and (Omega_{n+1} - Omega*) / dt (3D: of L)
     std::vector<Index> start;          // pairs of each slot (transpose): start[j] .. start[j+1]
     std::vector<Index> pairs;          // indices into pairs_, by slot then fluid slot
-    std::vector<Index> coupled;        // slots with at least one pair
+    std::vector<Index> coupled;        // slots with at least one pair, in (cell, id) order
+    std::vector<Index> body_pairs;     // all its pairs, by coupled slot (the rigid sums' order)
     double c_total = 0;                // sum of the set's pair coefficients
     // Solve state: per slot for a free set, the body's V and Omega for a rigid one.
     std::array<std::vector<V>, kSlots> v;

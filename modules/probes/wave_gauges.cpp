@@ -79,9 +79,10 @@ std::vector<double> WaveGauges<D>::surfaces(const Scene<D>& sc) const {
   const auto& cells = sc.cells(*fluid_);
   for (std::size_t k = 0; k < x_.size(); ++k) {
     auto& c = candidates[k];
-    // Highest first; ties by slot, which is fixed by (cell, id) order: deterministic.
-    std::sort(c.begin(), c.end(), [](const auto& a, const auto& b) {
-      return a.first != b.first ? a.first > b.first : a.second < b.second;
+    // Highest first; ties by id, so the memory order does not matter.
+    const auto& id = fluid_->id();
+    std::sort(c.begin(), c.end(), [&](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first > b.first : id[a.second] < id[b.second];
     });
     for (const auto& [y, i] : c) {
       int n = 0;

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Sanitizer runs (issue 5): AddressSanitizer + UndefinedBehaviorSanitizer on the unit tests, and
+# ThreadSanitizer on the step-graph and pipeline tests. Each in its own build folder; any report
+# fails the run (halt_on_error). Usage: tools/sanitize.sh [asan|tsan|all]   (default: all)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+what="${1:-all}"
+jobs="${JOBS:-2}"
+if [[ "$what" == asan || "$what" == all ]]; then
+  cmake -S . -B build-asan -DUPM_SANITIZE=address,undefined -DCMAKE_BUILD_TYPE=Debug \
+    -DCMAKE_CXX_FLAGS="-O1 -fno-sanitize-recover=undefined"
+  cmake --build build-asan -j"$jobs" --target upm-engine test_neighbours test_config test_graph \
+    test_pipeline test_cli test_output test_checkpoint test_darcy
+  ASAN_OPTIONS=detect_leaks=1:halt_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest --test-dir build-asan -L unit -E "ThreadCount|EveryShippedScene" --output-on-failure -j"$jobs"
+fi
+if [[ "$what" == tsan || "$what" == all ]]; then
+  cmake -S . -B build-tsan -DUPM_SANITIZE=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo
+  cmake --build build-tsan -j"$jobs" --target test_graph test_pipeline
+  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+    ctest --test-dir build-tsan -R "^(StepGraph|Determinism|Ballistic)\." --output-on-failure -j1
+fi
