@@ -8,11 +8,15 @@ what="${1:-all}"
 jobs="${JOBS:-2}"
 if [[ "$what" == asan || "$what" == all ]]; then
   cmake -S . -B build-asan -DUPM_SANITIZE=address,undefined -DCMAKE_BUILD_TYPE=Debug \
-    -DCMAKE_CXX_FLAGS="-O1 -fno-sanitize-recover=undefined"
+    -DCMAKE_CXX_FLAGS="-O1 -fno-sanitize-recover=undefined -fsanitize-recover=vptr"
   cmake --build build-asan -j"$jobs" --target upm-engine test_neighbours test_config test_graph \
-    test_pipeline test_cli test_output test_checkpoint test_darcy
-  ASAN_OPTIONS=detect_leaks=1:halt_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --test-dir build-asan -L unit -E "ThreadCount|EveryShippedScene" --output-on-failure -j"$jobs"
+    test_pipeline test_cli test_output test_sph test_checkpoint test_darcy
+  # vptr stays recoverable so that its suppression (oneTBB's own header) applies; halt_on_error
+  # still stops at any report that is not suppressed.
+  ASAN_OPTIONS=detect_leaks=1:halt_on_error=1 LSAN_OPTIONS=suppressions=$PWD/tools/lsan.supp \
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$PWD/tools/ubsan.supp \
+    ctest --test-dir build-asan -L "unit|coupling" --output-on-failure -j"$jobs" \
+    -E "ThreadCount|EveryShippedScene|DamBreak|ScottRussell|DarcyFloating|CoupledScene"
 fi
 if [[ "$what" == tsan || "$what" == all ]]; then
   cmake -S . -B build-tsan -DUPM_SANITIZE=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo
