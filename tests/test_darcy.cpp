@@ -253,17 +253,19 @@ TEST(DarcyStillWater, FixedPorousBlockMakesNoSpuriousFlow) {
 }
 
 // A free coupled run (no walls): SPH water, loose grains and a spinning rigid box moving
-// through it. Total momentum less the gravity impulse is conserved to round-off.
-TEST(DarcyMomentum, FreeCoupledRunConservesMomentum) {
+// through it. Total momentum less the gravity impulse is conserved to round-off. Also with the
+// box still out of the water (no pairs of its own while the grains have theirs).
+double momentum_error(bool box_in_water, Json* info_out) {
   Json doc = base_scene(0.01, {-0.5, -0.5}, {0.7, 0.5}, 0.02, 1e-3);
   doc["sets"]["fluid"] = {{"density", 1000.0},
                           {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.2, 0.2}}}}}};
   doc["sets"]["grains"] = {
       {"density", 2100.0},
       {"blocks", {{{"min", {-0.03, 0.03}}, {"max", {0.05, 0.09}}, {"velocity", {1.0, 0.0}}}}}};
+  const double x0 = box_in_water ? 0.12 : 0.35;
   doc["sets"]["box"] = {
       {"density", 816.0},
-      {"blocks", {{{"min", {0.12, 0.1}}, {"max", {0.24, 0.16}}, {"velocity", {-1.0, 0.5}}}}},
+      {"blocks", {{{"min", {x0, 0.1}}, {"max", {x0 + 0.12, 0.16}}, {"velocity", {-1.0, 0.5}}}}},
       {"rigid", {{"translation", "free"}, {"rotation", true}}}};
   doc["modules"]["sph"]["wcsph"] = Json::object();
   doc["modules"]["coupling"]["darcy"] = {{"permeability", 1e-4}};
@@ -286,13 +288,20 @@ TEST(DarcyMomentum, FreeCoupledRunConservesMomentum) {
     worst = std::max(worst, (momentum(sc).first - expect).norm() / p0.norm());
   };
   const RunReport rep = sim.run();
-  const Json& info = rep.summary["modules"]["coupling/darcy"];
+  if (info_out) *info_out = rep.summary["modules"]["coupling/darcy"];
+  return worst;
+}
+
+TEST(DarcyMomentum, FreeCoupledRunConservesMomentum) {
+  Json info;
+  const double worst = momentum_error(true, &info);
   std::printf(
       "momentum error %.3g of |p0|; max pair rate dt %.3g; CG iterations mean %.3g max %s\n", worst,
       info["max_pair_rate_dt"].get<double>(), info["mean_iterations"].get<double>(),
       info["max_iterations"].dump().c_str());
   EXPECT_GT(info["max_pair_rate_dt"].get<double>(), 2.0);  // beyond the explicit limit
   EXPECT_LT(worst, 1e-10);
+  EXPECT_LT(momentum_error(false, nullptr), 1e-10);  // a rigid body outside the water
 }
 
 // A low-permeability clump lighter than water (816 kg/m^3, 40 dx tall, K = 1e-5 m/s) floats at

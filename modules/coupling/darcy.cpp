@@ -253,7 +253,6 @@ void Darcy<D>::explicit_forces(double dt) {
   });
   double worst = 0;
   Index worst_f = 0;
-  if (dt == 0.0) return;
   for (auto& S : solids_) {
     const auto& vs = S.set->velocity();
     const auto& ms = S.set->mass();
@@ -269,6 +268,7 @@ void Darcy<D>::explicit_forces(double dt) {
                           (*S.acc)[j] += a / ms[j];
                         }
                       });
+    if (dt == 0.0) continue;  // the evaluation at t = 0: forces only, no stability check
     const double body = S.rigid ? S.set->rigid.mass : 0.0;
     for (const Index j : S.coupled) {
       double csum = 0;
@@ -581,9 +581,11 @@ void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
     S.diag.resize(ns);
     S.z.resize(ns);
     const RigidBody<D>& b = s.rigid;
+    // z_P: the rate at which the solid's end of a pair follows; a body that cannot translate
+    // (fixed, or spinning only) is taken as immovable here (theta stays >= 1/2: still stable).
     bool movable = true;
     if (S.rigid) {
-      movable = S.spin;
+      movable = false;
       for (int d = 0; d < D; ++d)
         movable = movable || S.free_axis[d];
     }
@@ -726,6 +728,7 @@ void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
   V response = V::Constant(
       deterministic_sum(f_coupled_.size(), [&](std::size_t q) { return mf[f_coupled_[q]]; }));
   for (auto& S : solids_) {
+    if (S.coupled.empty()) continue;  // not in the solve (its slots hold no residual)
     if (S.rigid) {
       lost += S.bv[Q];
       for (int d = 0; d < D; ++d)
