@@ -7,11 +7,16 @@ set(UPM_TEST_DEFINES
   UPM_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/../shared/reference"
   UPM_ENGINE_EXE="$<TARGET_FILE:upm-engine>")
 
-function(upm_test name)
+# One gtest executable whose tests get a ctest label and a per-test timeout [s].
+function(upm_labelled_test name label timeout)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE upm_modules upm_engine GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE ${UPM_TEST_DEFINES})
-  gtest_discover_tests(${name} PROPERTIES LABELS "unit" DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} PROPERTIES LABELS "${label}" TIMEOUT ${timeout}
+                       DISCOVERY_TIMEOUT 60)
+endfunction()
+function(upm_test name)
+  upm_labelled_test(${name} unit 1500 ${ARGN})
 endfunction()
 
 upm_test(test_neighbours test_neighbours.cpp)
@@ -29,38 +34,18 @@ target_link_libraries(test_output PRIVATE VTK::CommonCore VTK::CommonDataModel V
 upm_test(test_sph test_sph.cpp)
 
 # Validation at the shipped resolutions: `ctest --test-dir build -L validation`.
-add_executable(test_sph_validation test_sph_validation.cpp)
-target_link_libraries(test_sph_validation PRIVATE upm_modules upm_engine GTest::gtest
-                                                  GTest::gtest_main)
-target_compile_definitions(test_sph_validation PRIVATE ${UPM_TEST_DEFINES})
-gtest_discover_tests(test_sph_validation PROPERTIES LABELS "validation" TIMEOUT 1800
-                     DISCOVERY_TIMEOUT 60)
+upm_labelled_test(test_sph_validation validation 1800 test_sph_validation.cpp)
 
 upm_test(test_checkpoint test_checkpoint.cpp)
 add_dependencies(test_checkpoint upm-engine)
 
 # DEM: each case its own ctest test, label `dem` (in the default suite).
-add_executable(test_dem test_dem.cpp)
-target_link_libraries(test_dem PRIVATE upm_modules upm_engine GTest::gtest GTest::gtest_main)
-target_compile_definitions(test_dem PRIVATE ${UPM_TEST_DEFINES})
-gtest_discover_tests(test_dem PROPERTIES LABELS "dem" DISCOVERY_TIMEOUT 60)
+upm_labelled_test(test_dem dem 1500 test_dem.cpp)
 
 # The Darcy coupling: label `coupling` (in the default suite).
-add_executable(test_darcy test_darcy.cpp)
-target_link_libraries(test_darcy PRIVATE upm_modules upm_engine GTest::gtest GTest::gtest_main)
-target_compile_definitions(test_darcy PRIVATE ${UPM_TEST_DEFINES})
-gtest_discover_tests(test_darcy PROPERTIES LABELS "coupling" DISCOVERY_TIMEOUT 60)
+upm_labelled_test(test_darcy coupling 1500 test_darcy.cpp)
 
 # Scott Russell's wave generator: a reduced-resolution case in the default suite (`coupling`), the
 # paper's spacing and the resolution study under `validation`.
-add_executable(test_scott_russell test_scott_russell.cpp)
-target_link_libraries(test_scott_russell PRIVATE upm_modules upm_engine GTest::gtest
-                                                 GTest::gtest_main)
-target_compile_definitions(test_scott_russell PRIVATE ${UPM_TEST_DEFINES})
-gtest_discover_tests(test_scott_russell PROPERTIES LABELS "coupling" DISCOVERY_TIMEOUT 60)
-add_executable(test_scott_russell_validation test_scott_russell_validation.cpp)
-target_link_libraries(test_scott_russell_validation PRIVATE upm_modules upm_engine GTest::gtest
-                                                            GTest::gtest_main)
-target_compile_definitions(test_scott_russell_validation PRIVATE ${UPM_TEST_DEFINES})
-gtest_discover_tests(test_scott_russell_validation PROPERTIES LABELS "validation" TIMEOUT 3600
-                     DISCOVERY_TIMEOUT 60)
+upm_labelled_test(test_scott_russell coupling 1500 test_scott_russell.cpp)
+upm_labelled_test(test_scott_russell_validation validation 3600 test_scott_russell_validation.cpp)

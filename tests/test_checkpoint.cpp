@@ -71,6 +71,18 @@ std::size_t checkpoint_count(const fs::path& dir) {
   return n;
 }
 
+// Runs `args` uninterrupted into `full`, and again into `part` killed (SIGKILL) once two
+// checkpoints exist, then resumes `part` to the end.
+void kill_and_resume(const std::string& args, const fs::path& full, const fs::path& part) {
+  const auto r = run_engine(args + " --out " + full.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  run_and_kill(args + " --out " + part.string(), SIGKILL,
+               [&] { return checkpoint_count(part) >= 2; });
+  ASSERT_FALSE(fs::exists(part / "summary.json"));  // it really died before the end
+  const auto q = run_engine("--resume " + part.string());
+  ASSERT_EQ(q.code, 0) << q.output;
+}
+
 TEST(Checkpoint, ResumeAfterSigkillMatchesAnUninterruptedRun) {
   TempDir tmp;
   const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
@@ -97,11 +109,7 @@ TEST(Checkpoint, DemContactHistorySurvivesSigkillAndResume) {
       " --set /spacing=0.01 --set /time/end=0.3 --set /output/interval=0.02"
       " --set /output/checkpoint_interval=0.04";
   const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
-  ASSERT_EQ(run_engine("--config " + cfg + args + " --out " + full.string()).code, 0);
-  run_and_kill("--config " + cfg + args + " --out " + part.string(), SIGKILL,
-               [&] { return checkpoint_count(part) >= 2; });
-  ASSERT_FALSE(fs::exists(part / "summary.json"));
-  ASSERT_EQ(run_engine("--resume " + part.string()).code, 0);
+  ASSERT_NO_FATAL_FAILURE(kill_and_resume("--config " + cfg + args, full, part));
   const auto fa = files_of(full), fb = files_of(part);
   ASSERT_EQ(fa.size(), fb.size());
   for (std::size_t k = 0; k < fa.size(); ++k)
@@ -117,12 +125,7 @@ TEST(Checkpoint, CoupledSceneSurvivesSigkillAndResume) {
       " --set /spacing=0.01 --set /time/end=0.2 --set /output/interval=0.02"
       " --set /output/checkpoint_interval=0.04";
   const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
-  auto r = run_engine("--config " + cfg + args + " --out " + full.string());
-  ASSERT_EQ(r.code, 0) << r.output;
-  run_and_kill("--config " + cfg + args + " --out " + part.string(), SIGKILL,
-               [&] { return checkpoint_count(part) >= 2; });
-  ASSERT_FALSE(fs::exists(part / "summary.json"));
-  ASSERT_EQ(run_engine("--resume " + part.string()).code, 0);
+  ASSERT_NO_FATAL_FAILURE(kill_and_resume("--config " + cfg + args, full, part));
   expect_same_frames_of(full, part, "fluid");
   expect_same_frames_of(full, part, "box");
   EXPECT_EQ(read_file(full / "box_trajectory.csv"), read_file(part / "box_trajectory.csv"));
@@ -144,12 +147,7 @@ TEST(Checkpoint, RigidBodySurvivesSigkillAndResume) {
       " --set '/sets/grains/rigid={\"translation\":\"free\",\"rotation\":true}'"
       " --set '/gravity=[3,-9.81]'";
   const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
-  auto r = run_engine("--config " + cfg + args + " --out " + full.string());
-  ASSERT_EQ(r.code, 0) << r.output;
-  run_and_kill("--config " + cfg + args + " --out " + part.string(), SIGKILL,
-               [&] { return checkpoint_count(part) >= 2; });
-  ASSERT_FALSE(fs::exists(part / "summary.json"));
-  ASSERT_EQ(run_engine("--resume " + part.string()).code, 0);
+  ASSERT_NO_FATAL_FAILURE(kill_and_resume("--config " + cfg + args, full, part));
   expect_same_frames_of(full, part, "grains");
   const std::string csv = read_file(full / "grains_trajectory.csv");
   EXPECT_EQ(csv, read_file(part / "grains_trajectory.csv"));

@@ -7,7 +7,9 @@ add_executable(fuzz_config
   ${PROJECT_SOURCE_DIR}/engine/scene.cpp
   ${PROJECT_SOURCE_DIR}/modules/registry.cpp
   ${PROJECT_SOURCE_DIR}/modules/sph/wcsph.cpp
-  ${PROJECT_SOURCE_DIR}/modules/dem/hertz_mindlin.cpp)
+  ${PROJECT_SOURCE_DIR}/modules/dem/hertz_mindlin.cpp
+  ${PROJECT_SOURCE_DIR}/modules/coupling/darcy.cpp
+  ${PROJECT_SOURCE_DIR}/modules/probes/wave_gauges.cpp)
 target_include_directories(fuzz_config PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(fuzz_config PRIVATE JSON_DIAGNOSTICS=1)
 target_compile_options(fuzz_config PRIVATE ${FUZZ_FLAGS})
