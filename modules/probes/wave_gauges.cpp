@@ -84,13 +84,14 @@ std::vector<double> WaveGauges<D>::surfaces(const Scene<D>& sc) const {
     std::sort(c.begin(), c.end(), [&](const auto& a, const auto& b) {
       return a.first != b.first ? a.first > b.first : id[a.second] < id[b.second];
     });
-    for (const auto& [y, i] : c) {
+    for (const auto& cand : c) {
+      const Index i = cand.second;  // (not a structured binding: clang 14 cannot capture one)
       int n = 0;
       sc.grid.for_each_neighbour(x[i], cells, x, 2.0 * h_, [&](Index j, const Vec<D>&, double) {
         if (j != i) ++n;
       });
       if (n >= min_neighbours_) {
-        out[k] = y;
+        out[k] = cand.first;
         break;
       }
     }
