@@ -19,6 +19,12 @@ set(UPM_SANITIZE "" CACHE STRING "Sanitizers to build with (address,undefined | 
 if(UPM_SANITIZE)
   add_compile_options(-fsanitize=${UPM_SANITIZE} -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=${UPM_SANITIZE})
+  if(UPM_SANITIZE MATCHES "undefined")
+    # Not UBSan's vptr check: oneTBB's flow graph downcasts a task pointer in its own header
+    # (_flow_graph_impl.h, apply_body_task_bypass), which it reports in every graph.
+    add_compile_options(-fno-sanitize=vptr)
+    add_link_options(-fno-sanitize=vptr)
+  endif()
 endif()
 
 find_package(TBB REQUIRED)

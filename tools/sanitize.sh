@@ -8,12 +8,12 @@ what="${1:-all}"
 jobs="${JOBS:-2}"
 if [[ "$what" == asan || "$what" == all ]]; then
   cmake -S . -B build-asan -DUPM_SANITIZE=address,undefined -DCMAKE_BUILD_TYPE=Debug \
-    -DCMAKE_CXX_FLAGS="-O1 -fno-sanitize-recover=undefined -fno-sanitize=vptr"
+    -DCMAKE_CXX_FLAGS="-O1 -fno-sanitize-recover=undefined"
   cmake --build build-asan -j"$jobs" --target upm-engine test_neighbours test_config test_graph \
     test_pipeline test_cli test_output test_sph test_checkpoint test_darcy
-  # UBSan's vptr check is off: oneTBB's flow graph downcasts a task pointer in its own header
-  # (_flow_graph_impl.h:368, apply_body_task_bypass) in every graph, and a runtime suppression of
-  # it did not take. Every other UBSan check is on and fatal.
+  # UBSan's vptr check is off (CMakeLists.txt): oneTBB's flow graph downcasts a task pointer in
+  # its own header (_flow_graph_impl.h:368, apply_body_task_bypass) in every graph. Every other
+  # UBSan check is on and fatal.
   ASAN_OPTIONS=detect_leaks=1:halt_on_error=1 LSAN_OPTIONS=suppressions=$PWD/tools/lsan.supp \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan -L "unit|coupling" --output-on-failure -j"$jobs" \
