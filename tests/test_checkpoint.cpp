@@ -273,5 +273,27 @@ TEST(OutputFailure, VanishedOutputDirectoryStopsTheRun) {
   EXPECT_NE(log.find("error: output failed"), std::string::npos) << log;
 }
 
+// A full disk, as the kernel reports it to a writer that may not grow a file (a file-size limit:
+// writes fail with EFBIG, SIGXFSZ ignored): an extension of a finished run stops with the output
+// error, and the run's last checkpoint is intact, so the extension succeeds once there is room.
+TEST(OutputFailure, FullDiskStopsTheRunAndKeepsTheLastCheckpoint) {
+  TempDir tmp;
+  const fs::path out = tmp.path() / "run";
+  ASSERT_EQ(
+      run_engine("--config " + kBallistic + " --set /time/end=0.5 --out " + out.string()).code, 0);
+  const std::string limited = "bash -c 'trap \"\" XFSZ; ulimit -f 1; exec " +
+                              std::string(UPM_ENGINE_EXE) + " --resume " + out.string() +
+                              " --set /time/end=1.0' > " + tmp.str("log") + " 2>&1";
+  const int status = std::system(limited.c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  const std::string log = read_file(tmp.path() / "log");
+  EXPECT_NE(log.find("error: output failed"), std::string::npos) << log;
+  for (const auto& e : fs::directory_iterator(out / "checkpoints"))  // no half-written checkpoint
+    EXPECT_EQ(e.path().extension(), ".bin") << e.path();
+  const auto r = run_engine("--resume " + out.string() + " --set /time/end=1.0");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("resumed at step"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace upm::test
