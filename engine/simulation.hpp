@@ -78,7 +78,7 @@ class Simulation {
   RunOptions opt_;
   StepGraph graph_;
   LeapfrogKDK<D> integrator_;
-  bool first_evaluation_ = true;
+  std::atomic<bool> first_evaluation_{true};  // read by graph nodes on worker threads
   struct Output;
   std::unique_ptr<Output> out_;
   double last_progress_ = -1e9;
