@@ -8,8 +8,8 @@
 
 #include <atomic>
 #include <cmath>
-#include <set>
 #include <numbers>
+#include <set>
 #include <sstream>
 
 #include "engine/errors.hpp"
@@ -312,7 +312,8 @@ double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s) const {
       }
     }
     double I_min = I(0, 0);
-    if constexpr (D == 3) I_min = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(I).eigenvalues()[0];
+    if constexpr (D == 3)
+      I_min = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(I).eigenvalues()[0];
     m_eff = 1.0 / (1.0 / M + r2 / I_min);
   }
   return std::sqrt(m_eff / (static_cast<double>(std::max<std::size_t>(surface, 1)) * m_max));
