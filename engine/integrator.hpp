@@ -112,14 +112,46 @@ class LeapfrogKDK {
       if (m->has_velocity_solve()) m->velocity_solve(sc, dt);
   }
 
- private:
+  // Rigid-body kinematics, shared with modules that solve for a body's velocity.
   static Vec<D> spin_cross(const Rot<D>& w, const Vec<D>& r) {  // w x r
     if constexpr (D == 2)
       return Vec<D>(-w[0] * r.y(), w[0] * r.x());
     else
       return w.cross(r);
   }
+  static Eigen::Matrix<double, D, D> rotation(const RigidBody<D>& b) {
+    Eigen::Matrix<double, D, D> rot = Eigen::Matrix<double, D, D>::Identity();
+    if constexpr (D == 2) {
+      const double c = std::cos(b.angle), sn = std::sin(b.angle);
+      rot << c, -sn, sn, c;
+    } else {
+      rot = Eigen::Quaterniond(b.q[0], b.q[1], b.q[2], b.q[3]).toRotationMatrix();
+    }
+    return rot;
+  }
 
+  // The inertia about the centre in the world frame: I (2D), R I_body R^T (3D).
+  static Eigen::Matrix<double, D == 2 ? 1 : 3, D == 2 ? 1 : 3> world_inertia(
+      const RigidBody<D>& b) {
+    if constexpr (D == 3) {
+      const Eigen::Matrix3d Ib =
+          Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(b.inertia_body.data());
+      const Eigen::Matrix3d R = rotation(b);
+      return R * Ib * R.transpose();
+    } else {
+      return Eigen::Matrix<double, 1, 1>(b.inertia);
+    }
+  }
+
+  // 3D: Omega = I_world^-1 L.
+  static Rot<D> omega_from_L(const RigidBody<D>& b) {
+    if constexpr (D == 3)
+      return world_inertia(b).ldlt().solve(b.L);
+    else
+      return b.Omega;
+  }
+
+ private:
   // Rigid bodies: the body's centre and angle are integrated by the same leapfrog; the particles
   // follow rigidly: x_i = X + R(angle) r_i, v_i = V + Omega x (x_i - X).
   void drift_rigid(ParticleSet<D>& s, double dt) {
@@ -141,29 +173,6 @@ class LeapfrogKDK {
     }
     b.X += dt * b.V;
     place_rigid(s);
-  }
-
-  static Eigen::Matrix<double, D, D> rotation(const RigidBody<D>& b) {
-    Eigen::Matrix<double, D, D> rot = Eigen::Matrix<double, D, D>::Identity();
-    if constexpr (D == 2) {
-      const double c = std::cos(b.angle), sn = std::sin(b.angle);
-      rot << c, -sn, sn, c;
-    } else {
-      rot = Eigen::Quaterniond(b.q[0], b.q[1], b.q[2], b.q[3]).toRotationMatrix();
-    }
-    return rot;
-  }
-
-  // 3D: Omega = I_world^-1 L, I_world = R I_body R^T.
-  static Rot<D> omega_from_L(const RigidBody<D>& b) {
-    if constexpr (D == 3) {
-      const Eigen::Matrix3d Ib =
-          Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(b.inertia_body.data());
-      const Eigen::Matrix3d R = rotation(b);
-      return (R * Ib * R.transpose()).ldlt().solve(b.L);
-    } else {
-      return b.Omega;
-    }
   }
 
   void place_rigid(ParticleSet<D>& s) {

@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "engine/errors.hpp"
+#include "engine/integrator.hpp"
 #include "engine/reduce.hpp"
 #include "engine/scene.hpp"
 #include "modules/sph/kernels.hpp"
@@ -21,14 +22,6 @@ namespace {
 
 constexpr const char* kPtr = "/modules/coupling/darcy";
 constexpr const char* kKey = "coupling/darcy";
-
-template <int D>
-Vec<D> spin_cross(const Rot<D>& w, const Vec<D>& r) {  // w x r
-  if constexpr (D == 2)
-    return Vec<D>(-w[0] * r.y(), w[0] * r.x());
-  else
-    return w.cross(r);
-}
 
 template <int D>
 Rot<D> torque(const Vec<D>& r, const Vec<D>& f) {  // r x f
@@ -357,7 +350,7 @@ void Darcy<D>::compute(Scene<D>& sc) {
 template <int D>
 Vec<D> Darcy<D>::solid_velocity(const Solid& S, Index j, int s) const {
   if (!S.rigid) return S.v[s][j];
-  return S.bv[s] + spin_cross<D>(S.bw[s], S.set->position()[j] - S.set->rigid.X);
+  return S.bv[s] + LeapfrogKDK<D>::spin_cross(S.bw[s], S.set->position()[j] - S.set->rigid.X);
 }
 
 template <int D>
@@ -528,18 +521,14 @@ void Darcy<D>::remove_drift_drag(double dt) {
       b.Omega -= 0.5 * dt * S.body_spin_drag;
     } else if (b.rotate) {
       b.L -= 0.5 * dt * S.body_spin_drag;
-      const Eigen::Matrix3d Ib =
-          Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(b.inertia_body.data());
-      const Eigen::Matrix3d Rm =
-          Eigen::Quaterniond(b.q[0], b.q[1], b.q[2], b.q[3]).toRotationMatrix();
-      b.Omega = (Rm * Ib * Rm.transpose()).ldlt().solve(b.L);
+      b.Omega = LeapfrogKDK<D>::omega_from_L(b);
     }
     S.body_drag.setZero();
     S.body_spin_drag.setZero();
     auto& vs = S.set->velocity();
     const auto& xs = S.set->position();
     for (std::size_t j = 0; j < S.set->size(); ++j)
-      vs[j] = b.V + spin_cross<D>(b.Omega, xs[j] - b.X);
+      vs[j] = b.V + LeapfrogKDK<D>::spin_cross(b.Omega, xs[j] - b.X);
   }
 }
 
@@ -637,15 +626,7 @@ void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
       continue;
     }
     const RigidBody<D>& b = s.rigid;
-    if constexpr (D == 2) {
-      S.inertia(0, 0) = b.inertia;
-    } else {
-      const Eigen::Matrix3d Ib =
-          Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(b.inertia_body.data());
-      const Eigen::Matrix3d Rm =
-          Eigen::Quaterniond(b.q[0], b.q[1], b.q[2], b.q[3]).toRotationMatrix();
-      S.inertia = Rm * Ib * Rm.transpose();
-    }
+    S.inertia = LeapfrogKDK<D>::world_inertia(b);
     V bd = V::Constant(b.mass);
     R wd = S.inertia.diagonal();
     V fb = V::Zero();
@@ -788,7 +769,7 @@ void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
     }
     const auto& xs = s.position();
     for (std::size_t j = 0; j < s.size(); ++j)
-      vs[j] = b.V + spin_cross<D>(b.Omega, xs[j] - b.X);
+      vs[j] = b.V + LeapfrogKDK<D>::spin_cross(b.Omega, xs[j] - b.X);
     if (!b.V.allFinite()) bad = true;
   }
   if (bad) {
