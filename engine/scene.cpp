@@ -45,6 +45,17 @@ Json set_schema(int dim, const SetName& set) {
       {"density", schema::number({.doc = "material density", .unit = "kg/m^3", .gt = 0.0}), true},
       {"blocks", schema::array(block, "boxes filled with particles")},
       {"points", schema::array(single, "single particles")}};
+  if (set.kind != SetKind::Wall)
+    props.push_back(
+        {"polygons",
+         schema::array(
+             schema::object(
+                 "2D only: a polygon filled with particles on a lattice of pitch /spacing aligned "
+                 "with its first edge (rows parallel to it, the first half a spacing inside it), "
+                 "e.g. a slide layer on a slope",
+                 {{"points", schema::array(point(dim, "vertex"), "vertices, in order", 3), true},
+                  {"velocity", velocity}}),
+             "polygons filled with particles (2D)")});
   if (set.kind == SetKind::Solid)
     props.push_back(
         {"rigid", schema::object("the whole set moves as one rigid body (a clump)",
@@ -67,8 +78,13 @@ Json set_schema(int dim, const SetName& set) {
         "2D only: a wall along a polyline, `layers` deep on its solid side; particles of other "
         "sets closer than half a spacing to it or on its solid side are removed",
         {{"points", schema::array(point(dim, "vertex"), "vertices, in order", 2), true},
-         {"solid_side", schema::string("side of the solid, seen along the polyline", "right",
-                                       {"right", "left"})}});
+         {"solid_side",
+          schema::string("side of the solid, seen along the polyline", "right", {"right", "left"})},
+         {"until",
+          schema::number({.doc = "makes the polyline a DEM-only gate that exists until this time: "
+                                 "no wall particles, no clipping of other sets, gone for the fluid",
+                          .unit = "s",
+                          .gt = 0.0})}});
     props.push_back({"tanks", schema::array(tank, "open or closed boxes of wall particles")});
     props.push_back({"polylines", schema::array(polyline, "2D wall polylines")});
   }
@@ -221,6 +237,43 @@ void polyline_sites(const Polyline& line, double dx, int layers, std::vector<Vec
     }
 }
 
+// Sites of a polygon: a lattice of pitch dx aligned with its first edge (p0 -> p1), rows half a
+// spacing inside it, kept when inside the polygon (crossing rule; sites on an edge are out).
+void polygon_sites(const std::vector<Vec<2>>& poly, double dx, std::vector<Vec<2>>& x) {
+  const std::size_t n = poly.size();
+  double area2 = 0;
+  for (std::size_t k = 0; k < n; ++k)
+    area2 += poly[k].x() * poly[(k + 1) % n].y() - poly[(k + 1) % n].x() * poly[k].y();
+  const Vec<2> u = (poly[1] - poly[0]).normalized();
+  const Vec<2> w = area2 > 0 ? Vec<2>(-u.y(), u.x()) : Vec<2>(u.y(), -u.x());  // into it
+  double a0 = 0, a1 = 0, b1 = 0;
+  for (const auto& p : poly) {
+    const Vec<2> r = p - poly[0];
+    a0 = std::min(a0, r.dot(u)), a1 = std::max(a1, r.dot(u)), b1 = std::max(b1, r.dot(w));
+  }
+  auto on_edge_or_inside = [&](const Vec<2>& q) {
+    bool in = false;
+    for (std::size_t k = 0; k < n; ++k) {
+      const Vec<2>& a = poly[k];
+      const Vec<2>& b = poly[(k + 1) % n];
+      const Vec<2> ab = b - a;
+      const double t = std::clamp((q - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+      if ((q - (a + t * ab)).norm() < 1e-9 * dx) return false;  // on an edge
+      if ((a.y() > q.y()) != (b.y() > q.y()) && q.x() < a.x() + (q.y() - a.y()) * ab.x() / ab.y())
+        in = !in;
+    }
+    return in;
+  };
+  const long i0 = static_cast<long>(std::floor(a0 / dx)) - 1;
+  const long i1 = static_cast<long>(std::ceil(a1 / dx)) + 1;
+  const long j1 = static_cast<long>(std::ceil(b1 / dx)) + 1;
+  for (long j = 0; j <= j1; ++j)
+    for (long i = i0; i <= i1; ++i) {
+      const Vec<2> q = poly[0] + (i + 0.5) * dx * u + (j + 0.5) * dx * w;
+      if (on_edge_or_inside(q)) x.push_back(q);
+    }
+}
+
 template <int D>
 void check_inside(const Scene<D>& sc, const Vec<D>& p, const std::string& where) {
   for (int d = 0; d < D; ++d)
@@ -254,6 +307,30 @@ void fill_set(ParticleSet<D>& set, const Json& cfg, const std::string& ptr, Scen
       if (x.back()[d] < sc.domain_lo[d] || x.back()[d] > sc.domain_hi[d])
         check_inside<D>(sc, x.back(), pp + "/position/" + std::to_string(d));
   }
+  if (s.contains("polygons"))
+    for (std::size_t k = 0; k < s["polygons"].size(); ++k) {
+      const std::string pp = ptr + "/polygons/" + std::to_string(k);
+      if constexpr (D == 2) {
+        std::vector<Vec<2>> poly;
+        for (const auto& q : s["polygons"][k]["points"])
+          poly.emplace_back(q[0].get<double>(), q[1].get<double>());
+        if ((poly[1] - poly[0]).norm() < 1e-9 * dx)
+          throw ConfigError(pp + "/points/1",
+                            "repeats the first vertex (the lattice follows "
+                            "the first edge)");
+        std::vector<Vec<2>> sites;
+        polygon_sites(poly, dx, sites);
+        if (sites.empty()) throw ConfigError(pp, "holds no lattice site; raise its size");
+        const Vec<2> vel = vec_at<2>(cfg, pp + "/velocity");
+        for (const auto& q : sites) {
+          check_inside<D>(sc, q, pp);
+          x.push_back(q);
+          v.push_back(vel);
+        }
+      } else {
+        throw ConfigError(pp, "polygons are 2D only; use blocks in 3D");
+      }
+    }
   if (set.kind() == SetKind::Wall) {
     const int layers = s["layers"].get<int>();
     for (std::size_t k = 0; k < s["tanks"].size(); ++k) {
@@ -263,11 +340,13 @@ void fill_set(ParticleSet<D>& set, const Json& cfg, const std::string& ptr, Scen
       for (std::size_t q = first; q < x.size(); ++q)
         check_inside<D>(sc, x[q], tp);
     }
+    std::size_t line = 0;  // `polylines` holds the walls, not the gates
     for (std::size_t k = 0; k < s["polylines"].size(); ++k) {
       const std::string lp = ptr + "/polylines/" + std::to_string(k);
+      if (s["polylines"][k].contains("until")) continue;  // a DEM-only gate
       if constexpr (D == 2) {
         std::vector<Vec<2>> sites;
-        polyline_sites(polylines[k], dx, layers, sites);
+        polyline_sites(polylines[line++], dx, layers, sites);
         for (const auto& p : sites)
           check_inside<D>(sc, p, lp);
         x.insert(x.end(), sites.begin(), sites.end());
@@ -440,7 +519,7 @@ std::unique_ptr<Scene<D>> build_scene(const Json& cfg, const Registry& registry)
                                   std::to_string(pts.size() - 1),
                               "repeats the previous vertex (a segment of zero length)");
         }
-        polylines.emplace_back(pts, pl["solid_side"] == "right");
+        if (!pl.contains("until")) polylines.emplace_back(pts, pl["solid_side"] == "right");
       }
     walls = std::make_unique<ParticleSet<D>>("walls", SetKind::Wall);
     fill_set<D>(*walls, cfg, "/sets/walls", *sc, polylines, nullptr);

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Scott Russell's wave generator: calibration, validation, resolution and sensitivity studies.
 
 Runs build/apps/upm-engine on configs/scott_russell_d*.json with --set overrides and collects

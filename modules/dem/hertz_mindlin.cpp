@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <set>
 #include <sstream>
@@ -116,6 +117,12 @@ Json HertzMindlin<D>::parameters(int) {
                                "relative spin (constant directional torque, Zhou et al. 1999); "
                                "not in the paper, 0 = off",
                         .def = 0.0,
+                        .min = 0.0})},
+       {"held_friction",
+        schema::number({.doc = "friction against sliding and rolling before "
+                               "/modules/dem/hertz_mindlin/release_time: a slope held by its peak "
+                               "strength until the release (then `friction`, the residual value, "
+                               "and `rolling_friction`)",
                         .min = 0.0})}});
   return schema::object(
       "Hertz-Mindlin DEM contacts with friction and rotation",
@@ -126,7 +133,11 @@ Json HertzMindlin<D>::parameters(int) {
                                               "before the run is stopped",
                                        .def = 0.1,
                                        .gt = 0.0,
-                                       .max = 1.0})}});
+                                       .max = 1.0})},
+       {"release_time", schema::number({.doc = "time at which held_friction gives way to friction",
+                                        .unit = "s",
+                                        .def = 0.0,
+                                        .min = 0.0})}});
 }
 
 template <int D>
@@ -135,6 +146,7 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
   radius_ = 0.5 * dx_;
   thickness_ = D == 2 ? dx_ : 1.0;
   max_overlap_ = p["max_overlap"].get<double>();
+  release_time_ = p["release_time"].get<double>();
   for (const auto& s : set_names())
     if (s.kind == SetKind::Solid && scene["sets"].contains(s.name)) {
       if (!p["materials"].contains(s.name))
@@ -193,6 +205,12 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
     law.restitution = it["restitution"].get<double>();
     law.beta = beta_for_restitution(law.restitution);
     law.rolling = it["rolling_friction"].get<double>();
+    if (it.contains("held_friction")) {
+      if (release_time_ <= 0)
+        throw ConfigError(ptr + "/held_friction",
+                          "needs /modules/dem/hertz_mindlin/release_time > 0 (when it ends)");
+      law.held_friction = it["held_friction"].get<double>();
+    }
     laws_[a * n_mat_ + b] = laws_[b * n_mat_ + a] = law;
     given[a * n_mat_ + b] = given[b * n_mat_ + a] = true;
   }
@@ -210,15 +228,16 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
   if (!walls) return;
   const Json& w = scene["sets"]["walls"];
   int object = 0;
-  auto add_polyline = [&](std::vector<Vec<2>> pts, bool closed) {
+  auto add_polyline = [&](std::vector<Vec<2>> pts, bool closed, double until) {
     const int first_vertex = static_cast<int>(vertices_.size());
     const int first_segment = static_cast<int>(segments_.size());
     const int nv = static_cast<int>(pts.size());
     const int ns = closed ? nv : nv - 1;
     for (int k = 0; k < ns; ++k)
-      segments_.push_back({pts[k], pts[(k + 1) % nv], object, first_segment + k});
+      segments_.push_back({pts[k], pts[(k + 1) % nv], object, first_segment + k, until});
     for (int k = 0; k < nv; ++k) {
       vertices_.push_back(pts[k]);
+      vertex_until_.push_back(until);
       int before = k - 1, after = k;
       if (closed && before < 0) before = ns - 1;
       if (after >= ns) after = -1;
@@ -236,7 +255,7 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
     if constexpr (D == 2) {
       std::vector<Vec<2>> pts = {
           {lo.x(), hi.y()}, {lo.x(), lo.y()}, {hi.x(), lo.y()}, {hi.x(), hi.y()}};
-      add_polyline(pts, !open);
+      add_polyline(pts, !open, std::numeric_limits<double>::infinity());
     } else {
       int index = 0;
       for (int axis = 0; axis < 3; ++axis)
@@ -252,7 +271,9 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
       std::vector<Vec<2>> pts;
       for (const auto& q : pl["points"])
         pts.emplace_back(q[0].get<double>(), q[1].get<double>());
-      add_polyline(pts, false);
+      add_polyline(pts, false,
+                   pl.contains("until") ? pl["until"].get<double>()
+                                        : std::numeric_limits<double>::infinity());
     }
 }
 
@@ -368,6 +389,7 @@ std::vector<std::string> HertzMindlin<D>::writes() const {
 template <int D>
 void HertzMindlin<D>::compute(Scene<D>& sc) {
   const double dt = sc.dt;
+  const double now = sc.time + sc.dt;  // the time of the positions this evaluation sees
   const double r = radius_;
   const double inertia_factor = 0.4 * r * r;  // I = (2/5) m r^2
   std::atomic<long long> contacts{0};
@@ -426,7 +448,9 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
             }
           xi += vt * dt;
           V ft = -st * xi - gt * vt;
-          const double limit = law.friction * fn;
+          // Held (before the release): sliding and rolling both resisted by held_friction.
+          const bool held = now < release_time_ && law.held_friction >= 0;
+          const double limit = (held ? law.held_friction : law.friction) * fn;
           const double ftn = ft.norm();
           if (ftn > limit) {  // Coulomb: slide; the spring alone carries the sliding force
             ft *= ftn > 0 ? limit / ftn : 0.0;
@@ -442,11 +466,12 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
             torque[0] += -r * (nrm.x() * ft.y() - nrm.y() * ft.x());
           else
             torque += -r * nrm.cross(ft);
-          if (law.rolling > 0) {  // rolling resistance, never reversing the relative spin
+          const double mu_r = held ? std::max(law.rolling, law.held_friction) : law.rolling;
+          if (mu_r > 0) {  // rolling resistance, never reversing the relative spin
             const double spin_norm = spin.norm();
             if (spin_norm > 0) {
               const double cap = inertia_factor * m_star * spin_norm / std::max(dt, 1e-300);
-              torque -= std::min(law.rolling * r_star * fn, cap) * spin / spin_norm;
+              torque -= std::min(mu_r * r_star * fn, cap) * spin / spin_norm;
             }
           }
           elastic += share * (0.4 * kn * delta * delta + 0.5 * st * xi.squaredNorm());
@@ -492,6 +517,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
           std::array<int, 8> touched{};
           int ntouched = 0;
           for (const auto& s : segments_) {
+            if (now >= s.until) continue;  // a gate, opened
             const Vec<2> ab = s.b - s.a;
             const double t = (x[i] - s.a).dot(ab) / ab.squaredNorm();
             if (t <= 0 || t >= 1) continue;
@@ -504,6 +530,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
                     v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i]);
           }
           for (std::size_t k = 0; k < vertices_.size(); ++k) {
+            if (now >= vertex_until_[k]) continue;
             const Vec<2> d = x[i] - vertices_[k];
             const double dist = d.norm();
             if (dist >= r || dist == 0) continue;

@@ -72,6 +72,7 @@ struct Material {
 
 struct PairLaw {
   double E_star = 0, G_star = 0, friction = 0, beta = 0, restitution = 1, rolling = 0;
+  double held_friction = -1;  // friction before the release time (< 0: the same as after)
 };
 
 template <int D>
@@ -97,6 +98,7 @@ class HertzMindlin final : public Module<D> {
   struct Segment {
     Vec<2> a, b;
     int object, index;
+    double until;  // a gate's removal time (infinite for a wall)
   };
   struct Face {  // 3D: an axis-aligned rectangle, normal axis `axis`, inward sign
     int axis;
@@ -121,13 +123,14 @@ class HertzMindlin final : public Module<D> {
   double rigid_factor(const ParticleSet<D>& s) const;
 
   schema::Json params_;
-  double dx_, radius_, max_overlap_, thickness_;
+  double dx_, radius_, max_overlap_, thickness_, release_time_ = 0;
   std::vector<std::string> solid_names_;
   std::vector<SolidSet> solids_;
   std::vector<PairLaw> laws_;  // n_mat x n_mat, the last material is the walls
   std::size_t n_mat_ = 0;
   std::vector<Segment> segments_;
   std::vector<Vec<2>> vertices_;                     // 2D polyline vertices (for vertex contacts)
+  std::vector<double> vertex_until_;                 // a gate vertex's removal time
   std::vector<std::array<int, 2>> vertex_segments_;  // adjacent segments (-1 if none)
   std::vector<Face> faces_;
   // Statistics.

@@ -1,16 +1,28 @@
-// probes/wave_gauges — free-surface elevation at fixed gauges, as a time series and a first crest.
+// probes/wave_gauges — free-surface elevation at fixed gauges, wave maxima, run-up on a bank and
+// a slide's entry velocity.
 //
 // The free surface at a gauge is the highest fluid particle within one spacing of the gauge's x
 // that has at least `min_neighbours` fluid neighbours within 2h, so splashed droplets don't count.
 // The elevation is that surface at time t minus the same gauge's surface at t = 0 (the release).
-// It is evaluated at every step (on the positions the step's forces see, time t_n + dt) and
-// written to wave_gauges.csv every `interval`; summary.json gets first_crest_amplitude_m (the
-// largest elevation over all gauges for t <= window), with first_crest_time_s and
-// first_crest_x_m. A gauge without a qualifying particle (dry) records nothing at that time.
+// It is evaluated at every step (on the positions the step's forces see, time t_n + dt), or with
+// every_step = false only at the rows, and written to wave_gauges.csv every `interval`. A gauge
+// without a qualifying particle (dry) records nothing at that time. summary.json gets:
+// - first_crest_amplitude_m: the largest elevation over all gauges for t <= window, with
+//   first_crest_time_s and first_crest_x_m;
+// - max_wave_amplitude_m (largest elevation, any time) and max_wave_height_m (the largest crest-
+//   to-trough range max eta - min eta of one gauge over the run), each with _time_s, _x_m and
+//   _x_range_m (the x range of the gauges searched), overall and per named area;
+// - with `runup`: the bank level, the highest surface particle (same rule) with from <= x <= to,
+//   minus still_water_level; max_runup_m (+ _time_s, _x_m, _x_range_m) and the draw-down after it
+//   (max_drawdown_m, below still water, + _time_s); time series in runup.csv;
+// - with `slide`: that solid set's centroid (mass-weighted, summed in id order): its speed when it
+//   first crosses still_water_level downwards (slide_entry_velocity_m_s, slide_entry_time_s), its
+//   peak speed; time series in slide.csv.
 // 2D scenes (the vertical is the last axis).
 //
-// Parameters (/modules/probes/wave_gauges): x [m] (the gauges), interval [s], window [s],
-//   min_neighbours.
+// Parameters (/modules/probes/wave_gauges): x [m], areas (name, from, to, step), interval [s],
+//   every_step,
+//   window [s], min_neighbours, still_water_level [m], runup (from, to), slide (a set name).
 #pragma once
 
 #include <string>
@@ -40,18 +52,45 @@ class WaveGauges final : public Module<D> {
 
   // The surface height at each gauge now (NaN where dry), for tests.
   std::vector<double> surfaces(const Scene<D>& sc) const;
+  // The highest surface particle with from <= x <= to (NaN if none): height and x.
+  std::pair<double, double> bank_level(const Scene<D>& sc) const;
 
  private:
+  struct Area {
+    std::string name;
+    std::size_t first, count;  // its gauges in x_
+  };
+  struct Extreme {  // one gauge's extremes over the run
+    double max = -1e300, max_time = 0, min = 1e300, min_time = 0;
+  };
+  // The highest of `cand` (height, index) with enough neighbours; ties by id.
+  std::size_t pick_surface(const Scene<D>& sc, std::vector<std::pair<double, Index>>& cand) const;
+  schema::Json maxima(std::size_t first, std::size_t count) const;
+
   std::vector<double> x_;
+  std::vector<std::size_t> order_;  // gauges sorted by x
+  std::vector<Area> areas_;
   double interval_, window_, dx_, h_;
+  bool every_step_ = true;
   int min_neighbours_;
   ParticleSet<D>* fluid_ = nullptr;
   std::vector<double> surface0_;
   schema::Json rows_ = schema::Json::array();
   long long next_row_ = 0;
   double crest_ = -1e300, crest_time_ = 0, crest_x_ = 0;
-  std::vector<double> max_elevation_;
+  std::vector<Extreme> extremes_;
   bool started_ = false;
+  // Run-up.
+  bool runup_ = false;
+  double level_ = 0, runup_from_ = 0, runup_to_ = 0;
+  double runup_max_ = -1e300, runup_time_ = 0, runup_x_ = 0;
+  double drawdown_ = 1e300, drawdown_time_ = 0;
+  schema::Json runup_rows_ = schema::Json::array();
+  // Slide.
+  std::string slide_name_;
+  ParticleSet<D>* slide_ = nullptr;
+  double entry_speed_ = -1, entry_time_ = 0, peak_speed_ = 0, peak_time_ = 0;
+  schema::Json slide_rows_ = schema::Json::array();
 };
 
 }  // namespace upm::probes
