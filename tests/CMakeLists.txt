@@ -49,3 +49,12 @@ upm_labelled_test(test_darcy coupling 1500 test_darcy.cpp)
 # paper's spacing and the resolution study under `validation`.
 upm_labelled_test(test_scott_russell coupling 1500 test_scott_russell.cpp)
 upm_labelled_test(test_scott_russell_validation validation 3600 test_scott_russell_validation.cpp)
+
+# The Huangping scene's pieces and the shipped scene at 4 m spacing (label `huangping`).
+upm_labelled_test(test_huangping huangping 1500 test_huangping.cpp)
+add_dependencies(test_huangping upm-engine)
+
+# tools/heller_hager.py against the VAW-211 worked example (Debian's python3).
+add_test(NAME HellerHager.Estimates
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_heller_hager.py -v)
+set_tests_properties(HellerHager.Estimates PROPERTIES LABELS unit TIMEOUT 120)

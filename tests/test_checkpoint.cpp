@@ -228,6 +228,9 @@ TEST(Determinism, EveryShippedSceneIsThreadCountIndependent) {
       {"scott_russell_d0116.json", " --set /spacing=0.01 --set /time/end=0.05"},
       {"scott_russell_d0210.json", " --set /spacing=0.01 --set /time/end=0.05"},
       {"scott_russell_d0288.json", " --set /spacing=0.01 --set /time/end=0.05"},
+      {"huangping.json",
+       " --set /spacing=4 --set /time/end=0.3 --set /modules/dem/hertz_mindlin/release_time=0.1 "
+       "--set /domain/min=[-135,-150] --set /domain/max=[880,125]"},
   };
   for (const auto& [name, args] : scenes) {
     TempDir tmp;
@@ -242,7 +245,8 @@ TEST(Determinism, EveryShippedSceneIsThreadCountIndependent) {
     ASSERT_EQ(fa.size(), fb.size()) << name;
     for (std::size_t k = 0; k < fa.size(); ++k)
       ASSERT_EQ(read_file(fa[k]), read_file(fb[k])) << name << " " << fa[k];
-    for (const char* csv : {"wave_gauges.csv", "box_trajectory.csv"}) {
+    for (const char* csv :
+         {"wave_gauges.csv", "box_trajectory.csv", "runup.csv", "slide_centroid.csv"}) {
       if (!fs::exists(tmp.path() / "1" / csv)) continue;
       EXPECT_EQ(read_file(tmp.path() / "1" / csv), read_file(tmp.path() / "2" / csv)) << csv;
     }

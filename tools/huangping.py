@@ -14,9 +14,9 @@ t = 3, 4, 5 m give alpha = 33.4, 47.2, 66.4 degrees (and exactly 600 particles a
 
 Assumptions (also in the config's notes): both banks straight slopes (the slide side at alpha
 above and below the water, the far bank at --far-slope up to 80 m above the water), a flat bed
-between them; the slide rests on its slope held by a friction of 3 (above tan alpha) until
---release seconds (it settles under gravity, the river settles from its hydrostatic start), then
-the friction drops to the residual --friction and it slides;
+between them; the slide rests on its slope until --release seconds, held by a friction of 3
+(above tan alpha) and a settling damping of 1000 /s (it settles under gravity, the river settles
+from its hydrostatic start), then the friction drops to the residual --friction and it slides;
 river-bed sediment counts as water, air is neglected (the paper's choices).
 """
 import argparse
@@ -32,11 +32,16 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 WIDTH, DEPTH, RISE, AREA = 745.0, 130.0, 110.0, 600.0
 FAR_TOP = 80.0  # far bank top above the water [m]
 MAX_OVERLAP = 0.5  # E = 5.5e7 Pa is soft: a Hertz impact at 4.6 m/s already reaches 0.125 r
-HELD = 3.0
+HELD = 3.0  # friction holding the slide before the release (> tan 66.4 deg = 2.29)
+# Before the release the slide's velocities and spins are also damped at this rate [1/s]: a
+# square-packed layer of round grains is not statically stable on a slope (an upper grain rolls
+# off the one below), so friction alone lets it creep; with the damping it creeps < 1 cm/s while
+# its contacts load to their gravity equilibrium.
+SETTLING = 1000.0
 # c0 = 10 max(v, sqrt(g h)) = 357 m/s: the slide's impact speed from Heller & Hager's energy
 # balance (26 m/s at 47 deg) and the 36 m/s shallow-water speed bound the flow; the engine's default
 # v = sqrt(2 g 130 m) = 50 m/s (water falling the whole depth) would cost 1.4x more steps.
-V_EXPECTED = 30.0  # friction holding the slide before the release (> tan 66.4 deg = 2.29)
+V_EXPECTED = 30.0
 
 
 def geometry(thickness, far_slope):
@@ -77,9 +82,11 @@ def config(thickness=4.0, spacing=1.0, friction=0.38, end=40.0, far_slope=35.0, 
         "volume), density 2100 kg/m^3, E = 5.5e7 Pa, nu = 0.3 (G derived, not the paper's E = G), "
         "restitution 0.25, friction %.2f with itself and the bank, K = 1e-4 m/s read as a "
         "hydraulic conductivity, eta = 1 (beta = 98 100 /s, implicit drag), no buoyancy term. The "
-        "slide rests on its slope held by a friction of 3 (its peak strength, above tan alpha) until "
-        "t = %.1f s while it settles under gravity and the river settles from its hydrostatic "
-        "start; then the friction drops to the residual value and it slides; times in summary.json count "
+        "slide rests on its slope until t = %.1f s, held by a friction of 3 (its peak strength, above "
+        "tan alpha) and a settling damping of 1000 /s on its velocities (dynamic relaxation: its "
+        "contacts load to equilibrium, it creeps < 1 cm/s), while the river settles from its "
+        "hydrostatic start; then the friction drops to the residual value, the damping ends and it "
+        "slides; times in summary.json count "
         "from t = 0, the release is at %.1f s. River-bed sediment is water, air is neglected. Wave "
         "gauges every 5 m across the river (areas A: slide entry, mid, B: opposite bank); run-up "
         "on the far bank from x = 700 m (the highest surface particle, same rule as the gauges)."
@@ -106,6 +113,7 @@ def config(thickness=4.0, spacing=1.0, friction=0.38, end=40.0, far_slope=35.0, 
                 "materials": {"slide": {"youngs_modulus": 5.5e7, "poisson": 0.3},
                               "walls": {"rigid": True}},
                 "release_time": release,
+                "settling_damping": SETTLING,
                 "max_overlap": MAX_OVERLAP,
                 "interactions": [
                     {"sets": ["slide", "slide"], "friction": friction, "restitution": 0.25,

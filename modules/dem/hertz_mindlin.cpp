@@ -134,10 +134,19 @@ Json HertzMindlin<D>::parameters(int) {
                                        .def = 0.1,
                                        .gt = 0.0,
                                        .max = 1.0})},
-       {"release_time", schema::number({.doc = "time at which held_friction gives way to friction",
-                                        .unit = "s",
-                                        .def = 0.0,
-                                        .min = 0.0})}});
+       {"settling_damping",
+        schema::number({.doc = "viscous damping rate of the solids' velocities and spins before "
+                               "release_time (dynamic relaxation: a slide settles at rest on its "
+                               "slope; 0 = off); limits dt to 1 / rate",
+                        .unit = "1/s",
+                        .def = 0.0,
+                        .min = 0.0})},
+       {"release_time",
+        schema::number({.doc = "time at which held_friction gives way to friction and the "
+                               "settling damping ends",
+                        .unit = "s",
+                        .def = 0.0,
+                        .min = 0.0})}});
 }
 
 template <int D>
@@ -147,6 +156,10 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
   thickness_ = D == 2 ? dx_ : 1.0;
   max_overlap_ = p["max_overlap"].get<double>();
   release_time_ = p["release_time"].get<double>();
+  settling_damping_ = p["settling_damping"].get<double>();
+  if (settling_damping_ > 0 && release_time_ <= 0)
+    throw ConfigError(std::string(kPtr) + "/settling_damping",
+                      "needs /modules/dem/hertz_mindlin/release_time > 0 (when it ends)");
   for (const auto& s : set_names())
     if (s.kind == SetKind::Solid && scene["sets"].contains(s.name)) {
       if (!p["materials"].contains(s.name))
@@ -390,6 +403,7 @@ template <int D>
 void HertzMindlin<D>::compute(Scene<D>& sc) {
   const double dt = sc.dt;
   const double now = sc.time + sc.dt;  // the time of the positions this evaluation sees
+  const bool settling = now < release_time_ && settling_damping_ > 0;
   const double r = radius_;
   const double inertia_factor = 0.4 * r * r;  // I = (2/5) m r^2
   std::atomic<long long> contacts{0};
@@ -561,6 +575,10 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
         }
         acc[i] = force / mi;
         alpha[i] = torque / (inertia_factor * mi);
+        if (settling) {  // dynamic relaxation before the release
+          acc[i] -= settling_damping_ * v[i];
+          alpha[i] -= settling_damping_ * w[i];
+        }
         A.elastic[i] = elastic / thickness_;
         A.deepest[i] = deepest;
         A.deepest_key[i] = deepest_key;
@@ -610,6 +628,9 @@ void HertzMindlin<D>::dt_limits(std::vector<DtLimit>& out) const {
   for (const auto& A : solids_)
     t = std::min(t, A.t_rayleigh);
   out.push_back({"dem/hertz_mindlin Rayleigh", t});
+  // Explicit damping decays monotonically while rate x dt <= 1 (the cfl factor is not needed).
+  if (settling_damping_ > 0)
+    out.push_back({"dem/hertz_mindlin settling damping", 1.0 / settling_damping_, false});
 }
 
 template <int D>

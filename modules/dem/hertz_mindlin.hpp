@@ -124,6 +124,7 @@ class HertzMindlin final : public Module<D> {
 
   schema::Json params_;
   double dx_, radius_, max_overlap_, thickness_, release_time_ = 0;
+  double settling_damping_ = 0;
   std::vector<std::string> solid_names_;
   std::vector<SolidSet> solids_;
   std::vector<PairLaw> laws_;  // n_mat x n_mat, the last material is the walls
