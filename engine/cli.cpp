@@ -129,9 +129,12 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, 
       checkpoint = load_checkpoint(latest_checkpoint(rq.resume));
       schema::Json doc = checkpoint.meta.at("config");
       for (const auto& o : overrides) {
-        if (o.rfind("/time/", 0) != 0 && o.rfind("/output/", 0) != 0)
-          throw UsageError("--set " + o + ": a resumed run may change only /time/... and " +
-                           "/output/... (the scene itself is the checkpoint's)");
+        // Time, output and pure run-time guards (which change no physics) may change.
+        const bool guard = o.rfind("/modules/dem/hertz_mindlin/max_overlap=", 0) == 0;
+        if (o.rfind("/time/", 0) != 0 && o.rfind("/output/", 0) != 0 && !guard)
+          throw UsageError("--set " + o + ": a resumed run may change only /time/..., " +
+                           "/output/... and /modules/dem/hertz_mindlin/max_overlap (the scene " +
+                           "itself is the checkpoint's)");
         apply_override(doc, o);
       }
       const schema::Json resolved = resolve_config(std::move(doc), registry);

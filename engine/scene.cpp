@@ -239,7 +239,8 @@ void polyline_sites(const Polyline& line, double dx, int layers, std::vector<Vec
 
 // Sites of a polygon: a lattice of pitch dx aligned with its first edge (p0 -> p1), rows half a
 // spacing inside it, kept when inside the polygon (crossing rule; sites on an edge are out).
-void polygon_sites(const std::vector<Vec<2>>& poly, double dx, std::vector<Vec<2>>& x) {
+void polygon_sites(const std::vector<Vec<2>>& poly, double dx, std::vector<Vec<2>>& x,
+                   const std::string& where) {
   const std::size_t n = poly.size();
   double area2 = 0;
   for (std::size_t k = 0; k < n; ++k)
@@ -264,6 +265,8 @@ void polygon_sites(const std::vector<Vec<2>>& poly, double dx, std::vector<Vec<2
     }
     return in;
   };
+  if ((a1 - a0) / dx * (b1 / dx) > 2e8)
+    throw ConfigError(where, "spans more than 200 000 000 lattice sites; raise /spacing");
   const long i0 = static_cast<long>(std::floor(a0 / dx)) - 1;
   const long i1 = static_cast<long>(std::ceil(a1 / dx)) + 1;
   const long j1 = static_cast<long>(std::ceil(b1 / dx)) + 1;
@@ -319,7 +322,7 @@ void fill_set(ParticleSet<D>& set, const Json& cfg, const std::string& ptr, Scen
                             "repeats the first vertex (the lattice follows "
                             "the first edge)");
         std::vector<Vec<2>> sites;
-        polygon_sites(poly, dx, sites);
+        polygon_sites(poly, dx, sites, pp);
         if (sites.empty()) throw ConfigError(pp, "holds no lattice site; raise its size");
         const Vec<2> vel = vec_at<2>(cfg, pp + "/velocity");
         for (const auto& q : sites) {

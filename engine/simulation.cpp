@@ -192,7 +192,7 @@ Json Simulation<D>::loop_state() const {
           {"k_out", st_.k_out},
           {"k_checkpoint", st_.k_checkpoint},
           {"last_frame_time", out_ ? out_->last_frame_time : -1.0},
-          {"dt_lo", st_.dt_lo},
+          {"dt_lo", std::isfinite(st_.dt_lo) ? schema::Json(st_.dt_lo) : schema::Json(nullptr)},
           {"dt_hi", st_.dt_hi},
           {"bindings", bindings},
           {"start_budget", st_.start_budget},
@@ -325,7 +325,8 @@ void Simulation<D>::restore(const CheckpointData& data) {
   st_.k_out = m.at("k_out").get<long long>();
   st_.k_checkpoint = m.at("k_checkpoint").get<long long>();
   st_.last_frame_time = m.at("last_frame_time").get<double>();
-  st_.dt_lo = m.at("dt_lo").get<double>();
+  // Before the first step (a checkpoint at t = 0) the smallest dt is still infinite: null.
+  st_.dt_lo = m.at("dt_lo").is_null() ? INFINITY : m.at("dt_lo").get<double>();
   st_.dt_hi = m.at("dt_hi").get<double>();
   for (const auto& [name, count] : m.at("bindings").items())
     st_.bindings[name] = count;

@@ -183,6 +183,24 @@ TEST(Checkpoint, FinishedRunCanBeExtended) {
   EXPECT_EQ(resolved["time"]["end"], 1.0);
 }
 
+// A run stopped by the DEM overlap guard resumes from its last checkpoint with a raised limit
+// (a guard, not physics: the only module parameter a resume may change).
+TEST(Checkpoint, GuardStopResumesWithARaisedOverlapLimit) {
+  TempDir tmp;
+  const fs::path run = tmp.path() / "run";
+  const std::string cfg = std::string(UPM_CONFIG_DIR) + "/granular_collapse.json";
+  auto r = run_engine("--config " + cfg +
+                      " --set /spacing=0.01 --set /time/end=0.3 --set /output/interval=0.01 "
+                      "--set /modules/dem/hertz_mindlin/max_overlap=0.002 --out " +
+                      run.string());
+  ASSERT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("max_overlap=..."), std::string::npos) << r.output;
+  r = run_engine("--resume " + run.string() + " --set /modules/dem/hertz_mindlin/max_overlap=0.2");
+  EXPECT_EQ(r.code, 0) << r.output;
+  r = run_engine("--resume " + run.string() + " --set /modules/dem/hertz_mindlin/poisson=0.2");
+  EXPECT_EQ(r.code, 2) << r.output;
+}
+
 TEST(Checkpoint, BadCheckpointsAreClearErrors) {
   TempDir tmp;
   const fs::path run = tmp.path() / "run";

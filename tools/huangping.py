@@ -31,7 +31,9 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 WIDTH, DEPTH, RISE, AREA = 745.0, 130.0, 110.0, 600.0
 FAR_TOP = 80.0  # far bank top above the water [m]
-MAX_OVERLAP = 0.5  # E = 5.5e7 Pa is soft: a Hertz impact at 4.6 m/s already reaches 0.125 r
+# E = 5.5e7 Pa is soft: a Hertz collision at 4.6 m/s already overlaps 0.125 r, at 30 m/s (the
+# slide ramming its own front, held by the water) 0.56 r; the guard stops the run beyond 1 r.
+MAX_OVERLAP = 1.0
 HELD = 3.0  # friction holding the slide before the release (> tan 66.4 deg = 2.29)
 # Before the release the slide's velocities and spins are also damped at this rate [1/s]: a
 # square-packed layer of round grains is not statically stable on a slope (an upper grain rolls

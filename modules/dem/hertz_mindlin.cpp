@@ -615,7 +615,9 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
       os << "a wall";
     os << " exceeds /modules/dem/hertz_mindlin/max_overlap = " << max_overlap_
        << " r: the contact is too stiff for the step or the particles were generated "
-          "overlapping; reduce /time/cfl";
+          "overlapping; reduce /time/cfl, or for soft material at high impact speed (Hertz: "
+          "delta/R grows as (v^2 / E)^(2/5)) raise the limit (--resume DIR --set "
+          "/modules/dem/hertz_mindlin/max_overlap=...)";
     RunError e("dem/hertz_mindlin", who, os.str());
     e.set = set;
     throw e;
