@@ -137,6 +137,7 @@ std::string format(const Vec<D>& v) {
 // spacings counts as that number).
 long lattice_count(double length, double dx) {
   const double n = length / dx;
+  if (!(n < 1e12)) return 1'000'000'000'000;  // (the callers refuse such a lattice)
   const double r = std::round(n);
   return std::abs(n - r) < 1e-9 * std::max(1.0, r) ? static_cast<long>(r)
                                                    : static_cast<long>(std::floor(n));
@@ -172,9 +173,10 @@ void block_sites(const Json& cfg, const std::string& bp, double dx, std::vector<
                          ? vec_at<D>(cfg, bp + "/velocity")
                          : Vec<D>::Zero();
   long total = 1;
+  double volume = 1;  // (in double: the product of huge counts overflows a long)
   for (int d = 0; d < D; ++d)
-    total *= n[d];
-  if (total > 200'000'000)
+    total *= n[d], volume *= static_cast<double>(n[d]);
+  if (volume > 2e8)
     throw ConfigError(bp, "holds " + std::to_string(total) + " particles; raise /spacing");
   for (long k = 0; k < total; ++k) {
     long rem = k;
@@ -197,10 +199,14 @@ void tank_sites(const Json& cfg, const std::string& tp, double dx, int layers,
   const bool open_top = cfg.at(Json::json_pointer(tp + "/open_top")).get<bool>();
   std::array<long, D> count;
   long total = 1;
+  double volume = 1;  // (in double: the product of huge counts overflows a long)
   for (int d = 0; d < D; ++d) {
     count[d] = n[d] + 2 * layers;
     total *= count[d];
+    volume *= static_cast<double>(count[d]);
   }
+  if (volume > 4e8)
+    throw ConfigError(tp, "spans more than 400 000 000 lattice sites; raise /spacing");
   for (long k = 0; k < total; ++k) {
     long rem = k;
     bool inside = true, above = false;
@@ -218,7 +224,8 @@ void tank_sites(const Json& cfg, const std::string& tp, double dx, int layers,
 
 // Wall sites of a polyline: lattice anchored at its first vertex, kept where 0 < depth <= layers
 // spacings on the solid side (not past either end).
-void polyline_sites(const Polyline& line, double dx, int layers, std::vector<Vec<2>>& x) {
+void polyline_sites(const Polyline& line, double dx, int layers, std::vector<Vec<2>>& x,
+                    const std::string& where) {
   Vec<2> lo = line.points()[0], hi = lo;
   for (const auto& p : line.points())
     lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
@@ -228,6 +235,8 @@ void polyline_sites(const Polyline& line, double dx, int layers, std::vector<Vec
   const long i1 = static_cast<long>(std::ceil((hi.x() + pad - o.x()) / dx));
   const long j0 = static_cast<long>(std::floor((lo.y() - pad - o.y()) / dx));
   const long j1 = static_cast<long>(std::ceil((hi.y() + pad - o.y()) / dx));
+  if (static_cast<double>(i1 - i0) * static_cast<double>(j1 - j0) > 4e8)
+    throw ConfigError(where, "spans more than 400 000 000 lattice sites; raise /spacing");
   for (long j = j0; j <= j1; ++j)
     for (long i = i0; i <= i1; ++i) {
       const Vec<2> p(o.x() + (i + 0.5) * dx, o.y() + (j - 0.5) * dx);
@@ -349,7 +358,7 @@ void fill_set(ParticleSet<D>& set, const Json& cfg, const std::string& ptr, Scen
       if (s["polylines"][k].contains("until")) continue;  // a DEM-only gate
       if constexpr (D == 2) {
         std::vector<Vec<2>> sites;
-        polyline_sites(polylines[line++], dx, layers, sites);
+        polyline_sites(polylines[line++], dx, layers, sites, lp);
         for (const auto& p : sites)
           check_inside<D>(sc, p, lp);
         x.insert(x.end(), sites.begin(), sites.end());

@@ -74,6 +74,20 @@ TEST(PolygonFill, ErrorsNameThePolygon) {
   }
 }
 
+// A spacing far too fine for the scene is refused before any lattice is scanned (found: a
+// polyline wall's scan of its bounding box ran for hours at 1e-4 m).
+TEST(PolygonFill, TinySpacingIsRefusedNamingTheGeometry) {
+  const Registry& reg = modules::registry();
+  Json cfg = load_shipped("huangping.json");
+  cfg["spacing"] = 1e-4;
+  try {
+    build_scene<2>(resolve_config(cfg, reg), reg);
+    FAIL() << "1e-4 m spacing was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("raise /spacing"), std::string::npos) << e.what();
+  }
+}
+
 // A grain layer on a slope steeper than its friction angle: held by held_friction (sliding and
 // rolling) and the settling damping until release_time, then it slides.
 Json slope_scene(double deg, double mu, double release, double end) {
