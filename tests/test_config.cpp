@@ -42,7 +42,7 @@ TEST_P(BadInput, NamesThePointer) {
     for (const auto& o : c.overrides) {
       if (o.rfind("-", 0) == 0) {  // "-/pointer" removes a key
         const Json::json_pointer p(o.substr(1));
-        doc.at(p.parent_pointer()).erase(p.back());
+        erase_key(doc.at(p.parent_pointer()), p.back());
       } else {
         apply_override(doc, o);
       }

@@ -242,7 +242,7 @@ BlockResult block_on_incline(double deg, double mu) {
   const double R = 0.005, g = 9.81, a = deg * std::numbers::pi / 180;
   Json doc = grain_scene(2, R, mu, 0.5, Json::array(), 0.35, -g);
   doc["gravity"] = {g * std::sin(a), -g * std::cos(a)};
-  doc["sets"]["grains"].erase("points");
+  erase_key(doc["sets"]["grains"], "points");
   doc["sets"]["grains"]["blocks"] = {{{"min", {-0.18, 0.0}}, {"max", {-0.08, 0.04}}}};
   doc["sets"]["grains"]["rigid"] = Json::object();
   doc["time"]["cfl"] = 0.05;
@@ -380,7 +380,7 @@ TEST(Clump3D, SlidesOnAnInclineWithRotationFree) {
   const double R = 0.005, g = 9.81, deg = 40, a = deg * std::numbers::pi / 180, mu = 0.5;
   Json doc = grain_scene(3, R, mu, 0.5, Json::array(), 0.3, -g);
   doc["gravity"] = {g * std::sin(a), 0.0, -g * std::cos(a)};
-  doc["sets"]["grains"].erase("points");
+  erase_key(doc["sets"]["grains"], "points");
   doc["sets"]["grains"]["blocks"] = {{{"min", {-0.18, -0.02, 0.0}}, {"max", {-0.14, 0.02, 0.02}}}};
   doc["sets"]["grains"]["rigid"] = Json::object();
   doc["time"]["cfl"] = 0.05;
@@ -402,7 +402,7 @@ TEST(Clump3D, SlidesOnAnInclineWithRotationFree) {
 TEST(Clump3D, FreeRotationKeepsAngularMomentumAndShape) {
   const double R = 0.005;
   Json doc = grain_scene(3, R, 0.3, 0.5, Json::array(), 0.5, 0.0);
-  doc["sets"]["grains"].erase("points");
+  erase_key(doc["sets"]["grains"], "points");
   doc["sets"]["grains"]["blocks"] = {{{"min", {-0.02, -0.01, 0.2}}, {"max", {0.02, 0.01, 0.23}}}};
   doc["sets"]["grains"]["rigid"] = Json::object();
   auto sim = make_sim<3>(doc);

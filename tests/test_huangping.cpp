@@ -163,8 +163,8 @@ TEST(HeldFriction, HoldsALayerOnASteepSlopeUntilTheReleaseThenItSlides) {
 TEST(HeldFriction, NeedsAReleaseTime) {
   const Registry& reg = modules::registry();
   Json doc = slope_scene(45.0, 0.3, 0.2, 0.3);
-  doc["modules"]["dem"]["hertz_mindlin"].erase("release_time");
-  doc["modules"]["dem"]["hertz_mindlin"].erase("settling_damping");
+  erase_key(doc["modules"]["dem"]["hertz_mindlin"], "release_time");
+  erase_key(doc["modules"]["dem"]["hertz_mindlin"], "settling_damping");
   try {
     build_scene<2>(resolve_config(doc, reg), reg);
     FAIL() << "held_friction without release_time was accepted";
@@ -178,10 +178,10 @@ TEST(Gate, HoldsUntilItsTimeThenIsGone) {
   const double R = 0.005, until = 0.1;
   Json doc = slope_scene(45.0, 0.3, 0.0, 0.2);
   auto& dem = doc["modules"]["dem"]["hertz_mindlin"];
-  dem.erase("release_time");
-  dem.erase("settling_damping");
+  erase_key(dem, "release_time");
+  erase_key(dem, "settling_damping");
   for (auto& it : dem["interactions"])
-    it.erase("held_friction");
+    erase_key(it, "held_friction");
   doc["gravity"] = {9.81, 0.0};  // towards +x, against a vertical gate at x = 0.1
   doc["sets"]["grains"] = {{"density", 2500.0}, {"points", {{{"position", {0.1 - R, 0.5}}}}}};
   doc["sets"]["walls"]["polylines"].push_back(
@@ -202,7 +202,7 @@ TEST(Gate, HoldsUntilItsTimeThenIsGone) {
   const Json cfg = resolve_config(doc, modules::registry());
   auto sc = build_scene<2>(cfg, modules::registry());
   auto without = doc;
-  without["sets"]["walls"]["polylines"].erase(1);
+  erase_index(without["sets"]["walls"]["polylines"], 1);
   auto sc2 = build_scene<2>(resolve_config(without, modules::registry()), modules::registry());
   EXPECT_EQ(sc->find("walls")->size(), sc2->find("walls")->size());
 }
@@ -254,10 +254,46 @@ TEST(WaveProbe, StillPondHasNoRunupAndAFallingSolidEntersAtSqrt2gz) {
   EXPECT_LT(std::abs(s["max_wave_amplitude_m"].get<double>()), 0.25 * dx);
 }
 
+// Water pushed at 0.4 m/s against the bank runs up, then draws down below still water. The draw-
+// down is the deepest bank level after the highest run-up: at least what runup.csv's rows (a
+// subset of the steps) show.
+TEST(WaveProbe, RunupThenDrawdownOfAPushedPond) {
+  const double dx = 0.02;
+  Json doc = pond(dx);
+  erase_key(doc["sets"], "grains");
+  erase_key(doc["modules"]["probes"]["wave_gauges"], "slide");
+  doc["sets"]["fluid"]["blocks"][0]["velocity"] = {0.4, 0.0};
+  doc["time"]["end"] = 1.2;
+  doc["output"]["interval"] = 1.2;
+  doc["modules"]["probes"]["wave_gauges"]["interval"] = 0.01;
+  auto sim = make_sim(doc);
+  sim->run();
+  const Json s = module(sim->scene(), "probes/wave_gauges").summary();
+  std::cout << s.dump() << "\n";
+  ASSERT_TRUE(s.contains("max_runup_m"));
+  EXPECT_GT(s["max_runup_m"].get<double>(), 2 * dx);  // it ran up
+  double deepest = 0;
+  for (const auto& [name, text] : module(sim->scene(), "probes/wave_gauges").output_files()) {
+    if (name != "runup.csv") continue;
+    std::istringstream csv(text);
+    std::string line;
+    std::getline(csv, line);
+    while (std::getline(csv, line)) {
+      double t, r;
+      char c;
+      if (std::istringstream(line) >> t >> c >> r && t > s["max_runup_time_s"].get<double>())
+        deepest = std::max(deepest, -r);
+    }
+  }
+  ASSERT_TRUE(s.contains("max_drawdown_m"));
+  EXPECT_GE(s["max_drawdown_m"].get<double>(), deepest * (1 - 1e-7));  // (8 digits in the CSV)
+  EXPECT_GT(deepest, 0.0);
+}
+
 TEST(WaveProbe, RunupNeedsAStillWaterLevel) {
   const Registry& reg = modules::registry();
   Json doc = pond(0.02);
-  doc["modules"]["probes"]["wave_gauges"].erase("still_water_level");
+  erase_key(doc["modules"]["probes"]["wave_gauges"], "still_water_level");
   try {
     build_scene<2>(resolve_config(doc, reg), reg);
     FAIL() << "runup without still_water_level was accepted";

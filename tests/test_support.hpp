@@ -72,6 +72,22 @@ inline Result run_engine(const std::string& args) {
   return r;
 }
 
+// Removes a key from an object (or an element from an array) by rebuilding it: nlohmann-json
+// 3.11's erase on ordered_json leaves the moved elements' children pointing at their old parents,
+// which its JSON_DIAGNOSTICS invariant check (Debug builds, the ASan run) reports.
+inline void erase_key(schema::Json& j, const std::string& key) {
+  schema::Json rebuilt = schema::Json::object();
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (it.key() != key) rebuilt[it.key()] = *it;
+  j = std::move(rebuilt);
+}
+inline void erase_index(schema::Json& j, std::size_t index) {
+  schema::Json rebuilt = schema::Json::array();
+  for (std::size_t k = 0; k < j.size(); ++k)
+    if (k != index) rebuilt.push_back(j[k]);
+  j = std::move(rebuilt);
+}
+
 inline schema::Json load_shipped(const std::string& name) {
   return load_config_file(std::string(UPM_CONFIG_DIR) + "/" + name);
 }

@@ -208,7 +208,7 @@ def plot(args):
     ax[0].set_xlabel("t [s]")
     ax[0].set_ylabel("elevation [m]")
     ax[0].legend(fontsize=8)
-    ax[0].set_title("wave gauges (still water at 0; release at the gate's opening)")
+    ax[0].set_title("wave gauges (still water at 0; the slide is released at t = 2 s)")
     xs = [float(h[5:-2]) for h in head[1:]]
     hi = [max((float(d[k + 1]) for d in data if d[k + 1] != ""), default=float("nan"))
           for k in range(len(xs))]

@@ -77,8 +77,6 @@ def main(argv):
             bar.ComponentTitle = ""
             bar.TitleColor = bar.LabelColor = [0.1, 0.1, 0.1]
             bar.WindowLocation = "Upper Right Corner"
-            bar.RangeLabelFormat = "%-#6.1f"
-            bar.LabelFormat = "%-#6.1f"
         else:
             d.ColorArrayName = ["POINTS", ""]
             colour = SOLID_COLOURS.get(name, [0.6, 0.6, 0.6])

@@ -234,8 +234,8 @@ void WaveGauges<D>::compute(Scene<D>& sc) {
     if (std::isfinite(r)) {
       if (r > runup_max_) {
         runup_max_ = r, runup_time_ = t, runup_x_ = bank.second;
-        drawdown_ = 1e300;  // the draw-down follows the highest run-up
-      } else if (-r < drawdown_ && r < 0 && t > runup_time_) {
+        drawdown_ = -1;  // the draw-down follows the highest run-up
+      } else if (r < 0 && -r > drawdown_) {
         drawdown_ = -r, drawdown_time_ = t;
       }
     }
@@ -324,7 +324,7 @@ Json WaveGauges<D>::summary() const {
     out["max_runup_time_s"] = runup_time_;
     out["max_runup_x_m"] = runup_x_;
     out["max_runup_x_range_m"] = Json::array({runup_from_, runup_to_});
-    if (drawdown_ < 1e300) {
+    if (drawdown_ >= 0) {
       out["max_drawdown_m"] = drawdown_;
       out["max_drawdown_time_s"] = drawdown_time_;
     }

@@ -84,7 +84,7 @@ class WaveGauges final : public Module<D> {
   bool runup_ = false;
   double level_ = 0, runup_from_ = 0, runup_to_ = 0;
   double runup_max_ = -1e300, runup_time_ = 0, runup_x_ = 0;
-  double drawdown_ = 1e300, drawdown_time_ = 0;
+  double drawdown_ = -1, drawdown_time_ = 0;  // < 0: none yet
   schema::Json runup_rows_ = schema::Json::array();
   // Slide.
   std::string slide_name_;
