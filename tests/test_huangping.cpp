@@ -22,6 +22,17 @@ std::unique_ptr<Simulation<2>> make_sim(const Json& doc) {
                                          RunOptions{});
 }
 
+// The scene is refused with a ConfigError whose message contains `fragment`.
+void expect_refused(const Json& doc, const std::string& fragment, const std::string& what) {
+  const Registry& reg = modules::registry();
+  try {
+    build_scene<2>(resolve_config(doc, reg), reg);
+    ADD_FAILURE() << what;
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+  }
+}
+
 const Module<2>& module(const Scene<2>& sc, const std::string& key) {
   for (const auto& m : sc.modules)
     if (m->key() == key) return *m;
@@ -63,29 +74,18 @@ TEST(PolygonFill, HuangpingSlideIsSixHundredParticlesInRowsAlongTheSlope) {
 }
 
 TEST(PolygonFill, ErrorsNameThePolygon) {
-  const Registry& reg = modules::registry();
   Json cfg = load_shipped("huangping.json");
   cfg["sets"]["slide"]["polygons"][0]["points"] = {{0.0, 0.0}, {0.2, 0.0}, {0.2, 0.2}};
-  try {
-    build_scene<2>(resolve_config(cfg, reg), reg);
-    FAIL() << "a polygon smaller than a lattice cell was accepted";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("/sets/slide/polygons/0"), std::string::npos) << e.what();
-  }
+  expect_refused(cfg, "/sets/slide/polygons/0",
+                 "a polygon smaller than a lattice cell was accepted");
 }
 
 // A spacing far too fine for the scene is refused before any lattice is scanned (found: a
 // polyline wall's scan of its bounding box ran for hours at 1e-4 m).
 TEST(PolygonFill, TinySpacingIsRefusedNamingTheGeometry) {
-  const Registry& reg = modules::registry();
   Json cfg = load_shipped("huangping.json");
   cfg["spacing"] = 1e-4;
-  try {
-    build_scene<2>(resolve_config(cfg, reg), reg);
-    FAIL() << "1e-4 m spacing was accepted";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("raise /spacing"), std::string::npos) << e.what();
-  }
+  expect_refused(cfg, "raise /spacing", "1e-4 m spacing was accepted");
 }
 
 // A grain layer on a slope steeper than its friction angle: held by held_friction (sliding and
@@ -161,16 +161,10 @@ TEST(HeldFriction, HoldsALayerOnASteepSlopeUntilTheReleaseThenItSlides) {
 }
 
 TEST(HeldFriction, NeedsAReleaseTime) {
-  const Registry& reg = modules::registry();
   Json doc = slope_scene(45.0, 0.3, 0.2, 0.3);
   erase_key(doc["modules"]["dem"]["hertz_mindlin"], "release_time");
   erase_key(doc["modules"]["dem"]["hertz_mindlin"], "settling_damping");
-  try {
-    build_scene<2>(resolve_config(doc, reg), reg);
-    FAIL() << "held_friction without release_time was accepted";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("held_friction"), std::string::npos) << e.what();
-  }
+  expect_refused(doc, "held_friction", "held_friction without release_time was accepted");
 }
 
 // A DEM-only gate: a grain pressed against it by gravity stays until `until`, then falls free.
@@ -291,15 +285,9 @@ TEST(WaveProbe, RunupThenDrawdownOfAPushedPond) {
 }
 
 TEST(WaveProbe, RunupNeedsAStillWaterLevel) {
-  const Registry& reg = modules::registry();
   Json doc = pond(0.02);
   erase_key(doc["modules"]["probes"]["wave_gauges"], "still_water_level");
-  try {
-    build_scene<2>(resolve_config(doc, reg), reg);
-    FAIL() << "runup without still_water_level was accepted";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("still_water_level"), std::string::npos) << e.what();
-  }
+  expect_refused(doc, "still_water_level", "runup without still_water_level was accepted");
 }
 
 // The shipped scene at 4 m spacing to 7 s, released at 0.5 s: the slide is at rest when released,
