@@ -7,9 +7,9 @@ left bank from the water line to 110 m above it. Thickness t and slope angle alp
 volume: the slide spans the slope length L = 110 / sin(alpha) and holds t L = 600 m^2, so
 t = 3, 4, 5 m give alpha = 33.4, 47.2, 66.4 degrees (and exactly 600 particles at 1 m spacing).
 
-  tools/huangping.py config [--thickness 4] [--spacing 1] [--friction 0.38] [--end 40]
+  tools/huangping.py config [--thickness 4] [--spacing 1] [--friction 0.38] [--end 48]
                             [--far-slope 35] [--release 2] > configs/huangping.json
-  tools/huangping.py run [--thickness 4] [--friction 0.38] [--spacing 1] [--end 42] [--name N]
+  tools/huangping.py run [--thickness 4] [--friction 0.38] [--spacing 1] [--end 48] [--name N]
                          [--out DIR] [--csv docs/huangping_sensitivity.csv]   one case, one row
   tools/huangping.py plot RUN_DIR [--png docs/huangping_waves.png]
 
@@ -61,7 +61,7 @@ def r(v):
     return round(v, 6)
 
 
-def config(thickness=4.0, spacing=1.0, friction=0.38, end=40.0, far_slope=35.0, release=2.0,
+def config(thickness=4.0, spacing=1.0, friction=0.38, end=48.0, far_slope=35.0, release=2.0,
            interval=0.25):
     length, alpha, beta = geometry(thickness, far_slope)
     ta, tb = math.tan(alpha), math.tan(beta)
@@ -239,7 +239,7 @@ def main():
     c.add_argument("--thickness", type=float, default=4.0)
     c.add_argument("--spacing", type=float, default=1.0)
     c.add_argument("--friction", type=float, default=0.38)
-    c.add_argument("--end", type=float, default=40.0)
+    c.add_argument("--end", type=float, default=48.0)
     c.add_argument("--far-slope", type=float, default=35.0)
     c.add_argument("--release", type=float, default=2.0)
     c.add_argument("--interval", type=float, default=0.25)
@@ -248,7 +248,7 @@ def main():
     s.add_argument("--thickness", type=float, default=4.0)
     s.add_argument("--friction", type=float, default=0.38)
     s.add_argument("--spacing", type=float, default=1.0)
-    s.add_argument("--end", type=float, default=42.0)
+    s.add_argument("--end", type=float, default=48.0)
     s.add_argument("--out", default="/tmp/huangping_sensitivity")
     s.add_argument("--csv", default=os.path.join(ROOT, "docs", "huangping_sensitivity.csv"))
     s.add_argument("--engine", default=os.path.join(ROOT, "build", "apps", "upm-engine"))
