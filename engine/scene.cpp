@@ -78,13 +78,8 @@ Json set_schema(int dim, const SetName& set) {
         "2D only: a wall along a polyline, `layers` deep on its solid side; particles of other "
         "sets closer than half a spacing to it or on its solid side are removed",
         {{"points", schema::array(point(dim, "vertex"), "vertices, in order", 2), true},
-         {"solid_side",
-          schema::string("side of the solid, seen along the polyline", "right", {"right", "left"})},
-         {"until",
-          schema::number({.doc = "makes the polyline a DEM-only gate that exists until this time: "
-                                 "no wall particles, no clipping of other sets, gone for the fluid",
-                          .unit = "s",
-                          .gt = 0.0})}});
+         {"solid_side", schema::string("side of the solid, seen along the polyline", "right",
+                                       {"right", "left"})}});
     props.push_back({"tanks", schema::array(tank, "open or closed boxes of wall particles")});
     props.push_back({"polylines", schema::array(polyline, "2D wall polylines")});
   }
@@ -261,7 +256,7 @@ void polygon_sites(const std::vector<Vec<2>>& poly, double dx, std::vector<Vec<2
     const Vec<2> r = p - poly[0];
     a0 = std::min(a0, r.dot(u)), a1 = std::max(a1, r.dot(u)), b1 = std::max(b1, r.dot(w));
   }
-  auto on_edge_or_inside = [&](const Vec<2>& q) {
+  auto inside = [&](const Vec<2>& q) {
     bool in = false;
     for (std::size_t k = 0; k < n; ++k) {
       const Vec<2>& a = poly[k];
@@ -282,7 +277,7 @@ void polygon_sites(const std::vector<Vec<2>>& poly, double dx, std::vector<Vec<2
   for (long j = 0; j <= j1; ++j)
     for (long i = i0; i <= i1; ++i) {
       const Vec<2> q = poly[0] + (i + 0.5) * dx * u + (j + 0.5) * dx * w;
-      if (on_edge_or_inside(q)) x.push_back(q);
+      if (inside(q)) x.push_back(q);
     }
 }
 
@@ -352,13 +347,11 @@ void fill_set(ParticleSet<D>& set, const Json& cfg, const std::string& ptr, Scen
       for (std::size_t q = first; q < x.size(); ++q)
         check_inside<D>(sc, x[q], tp);
     }
-    std::size_t line = 0;  // `polylines` holds the walls, not the gates
     for (std::size_t k = 0; k < s["polylines"].size(); ++k) {
       const std::string lp = ptr + "/polylines/" + std::to_string(k);
-      if (s["polylines"][k].contains("until")) continue;  // a DEM-only gate
       if constexpr (D == 2) {
         std::vector<Vec<2>> sites;
-        polyline_sites(polylines[line++], dx, layers, sites, lp);
+        polyline_sites(polylines[k], dx, layers, sites, lp);
         for (const auto& p : sites)
           check_inside<D>(sc, p, lp);
         x.insert(x.end(), sites.begin(), sites.end());
@@ -531,7 +524,7 @@ std::unique_ptr<Scene<D>> build_scene(const Json& cfg, const Registry& registry)
                                   std::to_string(pts.size() - 1),
                               "repeats the previous vertex (a segment of zero length)");
         }
-        if (!pl.contains("until")) polylines.emplace_back(pts, pl["solid_side"] == "right");
+        polylines.emplace_back(pts, pl["solid_side"] == "right");
       }
     walls = std::make_unique<ParticleSet<D>>("walls", SetKind::Wall);
     fill_set<D>(*walls, cfg, "/sets/walls", *sc, polylines, nullptr);

@@ -1,5 +1,5 @@
-// The Huangping scene's building blocks: polygon fills, held friction and gates, the wave probe's
-// run-up and slide entry speed, and the shipped scene at reduced resolution.
+// The Huangping scene's building blocks: polygon fills, held friction and settling, the wave
+// probe's run-up and slide entry speed, and the shipped scene at reduced resolution.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -165,40 +165,6 @@ TEST(HeldFriction, NeedsAReleaseTime) {
   erase_key(doc["modules"]["dem"]["hertz_mindlin"], "release_time");
   erase_key(doc["modules"]["dem"]["hertz_mindlin"], "settling_damping");
   expect_refused(doc, "held_friction", "held_friction without release_time was accepted");
-}
-
-// A DEM-only gate: a grain pressed against it by gravity stays until `until`, then falls free.
-TEST(Gate, HoldsUntilItsTimeThenIsGone) {
-  const double R = 0.005, until = 0.1;
-  Json doc = slope_scene(45.0, 0.3, 0.0, 0.2);
-  auto& dem = doc["modules"]["dem"]["hertz_mindlin"];
-  erase_key(dem, "release_time");
-  erase_key(dem, "settling_damping");
-  for (auto& it : dem["interactions"])
-    erase_key(it, "held_friction");
-  doc["gravity"] = {9.81, 0.0};  // towards +x, against a vertical gate at x = 0.1
-  doc["sets"]["grains"] = {{"density", 2500.0}, {"points", {{{"position", {0.1 - R, 0.5}}}}}};
-  doc["sets"]["walls"]["polylines"].push_back(
-      {{"points", {{0.1, 0.4}, {0.1, 0.6}}}, {"until", until}});
-  auto sim = make_sim(doc);
-  const auto& g = *sim->scene().find("grains");
-  double x_at_until = 0;
-  sim->after_step = [&](const Scene<2>& sc) {
-    if (sc.time <= until) x_at_until = g.position()[0].x();
-  };
-  sim->run();
-  const double free_fall = 0.5 * 9.81 * 0.1 * 0.1;
-  std::cout << "gate: x at opening " << x_at_until << ", then moved "
-            << g.position()[0].x() - x_at_until << " (" << free_fall << ")\n";
-  EXPECT_NEAR(x_at_until, 0.1 - R, 0.05 * R);  // held (elastic overlap only)
-  EXPECT_NEAR(g.position()[0].x() - x_at_until, free_fall, 0.02 * free_fall);
-  // It made no wall particles: the walls are the slope's only.
-  const Json cfg = resolve_config(doc, modules::registry());
-  auto sc = build_scene<2>(cfg, modules::registry());
-  auto without = doc;
-  erase_index(without["sets"]["walls"]["polylines"], 1);
-  auto sc2 = build_scene<2>(resolve_config(without, modules::registry()), modules::registry());
-  EXPECT_EQ(sc->find("walls")->size(), sc2->find("walls")->size());
 }
 
 // A still pond against a bank: the bank level is the top row (half a spacing below the still

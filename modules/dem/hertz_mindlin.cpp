@@ -8,7 +8,6 @@
 
 #include <atomic>
 #include <cmath>
-#include <limits>
 #include <numbers>
 #include <set>
 #include <sstream>
@@ -241,16 +240,15 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
   if (!walls) return;
   const Json& w = scene["sets"]["walls"];
   int object = 0;
-  auto add_polyline = [&](std::vector<Vec<2>> pts, bool closed, double until) {
+  auto add_polyline = [&](std::vector<Vec<2>> pts, bool closed) {
     const int first_vertex = static_cast<int>(vertices_.size());
     const int first_segment = static_cast<int>(segments_.size());
     const int nv = static_cast<int>(pts.size());
     const int ns = closed ? nv : nv - 1;
     for (int k = 0; k < ns; ++k)
-      segments_.push_back({pts[k], pts[(k + 1) % nv], object, first_segment + k, until});
+      segments_.push_back({pts[k], pts[(k + 1) % nv], object, first_segment + k});
     for (int k = 0; k < nv; ++k) {
       vertices_.push_back(pts[k]);
-      vertex_until_.push_back(until);
       int before = k - 1, after = k;
       if (closed && before < 0) before = ns - 1;
       if (after >= ns) after = -1;
@@ -268,7 +266,7 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
     if constexpr (D == 2) {
       std::vector<Vec<2>> pts = {
           {lo.x(), hi.y()}, {lo.x(), lo.y()}, {hi.x(), lo.y()}, {hi.x(), hi.y()}};
-      add_polyline(pts, !open, std::numeric_limits<double>::infinity());
+      add_polyline(pts, !open);
     } else {
       int index = 0;
       for (int axis = 0; axis < 3; ++axis)
@@ -284,9 +282,7 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
       std::vector<Vec<2>> pts;
       for (const auto& q : pl["points"])
         pts.emplace_back(q[0].get<double>(), q[1].get<double>());
-      add_polyline(pts, false,
-                   pl.contains("until") ? pl["until"].get<double>()
-                                        : std::numeric_limits<double>::infinity());
+      add_polyline(pts, false);
     }
 }
 
@@ -403,7 +399,8 @@ template <int D>
 void HertzMindlin<D>::compute(Scene<D>& sc) {
   const double dt = sc.dt;
   const double now = sc.time + sc.dt;  // the time of the positions this evaluation sees
-  const bool settling = now < release_time_ && settling_damping_ > 0;
+  const bool before_release = now < release_time_;
+  const bool settling = before_release && settling_damping_ > 0;
   const double r = radius_;
   const double inertia_factor = 0.4 * r * r;  // I = (2/5) m r^2
   std::atomic<long long> contacts{0};
@@ -463,7 +460,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
           xi += vt * dt;
           V ft = -st * xi - gt * vt;
           // Held (before the release): sliding and rolling both resisted by held_friction.
-          const bool held = now < release_time_ && law.held_friction >= 0;
+          const bool held = before_release && law.held_friction >= 0;
           const double limit = (held ? law.held_friction : law.friction) * fn;
           const double ftn = ft.norm();
           if (ftn > limit) {  // Coulomb: slide; the spring alone carries the sliding force
@@ -531,7 +528,6 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
           std::array<int, 8> touched{};
           int ntouched = 0;
           for (const auto& s : segments_) {
-            if (now >= s.until) continue;  // a gate, opened
             const Vec<2> ab = s.b - s.a;
             const double t = (x[i] - s.a).dot(ab) / ab.squaredNorm();
             if (t <= 0 || t >= 1) continue;
@@ -544,7 +540,6 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
                     v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i]);
           }
           for (std::size_t k = 0; k < vertices_.size(); ++k) {
-            if (now >= vertex_until_[k]) continue;
             const Vec<2> d = x[i] - vertices_[k];
             const double dist = d.norm();
             if (dist >= r || dist == 0) continue;

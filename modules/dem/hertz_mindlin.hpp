@@ -98,7 +98,6 @@ class HertzMindlin final : public Module<D> {
   struct Segment {
     Vec<2> a, b;
     int object, index;
-    double until;  // a gate's removal time (infinite for a wall)
   };
   struct Face {  // 3D: an axis-aligned rectangle, normal axis `axis`, inward sign
     int axis;
@@ -131,7 +130,6 @@ class HertzMindlin final : public Module<D> {
   std::size_t n_mat_ = 0;
   std::vector<Segment> segments_;
   std::vector<Vec<2>> vertices_;                     // 2D polyline vertices (for vertex contacts)
-  std::vector<double> vertex_until_;                 // a gate vertex's removal time
   std::vector<std::array<int, 2>> vertex_segments_;  // adjacent segments (-1 if none)
   std::vector<Face> faces_;
   // Statistics.

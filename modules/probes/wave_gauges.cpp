@@ -106,6 +106,8 @@ WaveGauges<D>::WaveGauges(const Json& p, const Json& scene) {
   std::iota(order_.begin(), order_.end(), std::size_t{0});
   std::stable_sort(order_.begin(), order_.end(),
                    [&](std::size_t a, std::size_t b) { return x_[a] < x_[b]; });
+  for (const std::size_t k : order_)
+    sorted_x_.push_back(x_[k]);
   interval_ = p["interval"].get<double>();
   every_step_ = p["every_step"].get<bool>();
   window_ = p["window"].get<double>();
@@ -175,9 +177,7 @@ std::size_t WaveGauges<D>::pick_surface(const Scene<D>& sc,
 template <int D>
 std::vector<double> WaveGauges<D>::surfaces(const Scene<D>& sc) const {
   const auto& x = fluid_->position();
-  std::vector<double> xs(order_.size());
-  for (std::size_t q = 0; q < order_.size(); ++q)
-    xs[q] = x_[order_[q]];
+  const std::vector<double>& xs = sorted_x_;
   std::vector<std::vector<std::pair<double, Index>>> candidates(x_.size());
   for (std::size_t i = 0; i < x.size(); ++i) {
     const double xi = x[i][0];

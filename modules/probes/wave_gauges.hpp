@@ -69,6 +69,7 @@ class WaveGauges final : public Module<D> {
 
   std::vector<double> x_;
   std::vector<std::size_t> order_;  // gauges sorted by x
+  std::vector<double> sorted_x_;    // their positions in that order
   std::vector<Area> areas_;
   double interval_, window_, dx_, h_;
   bool every_step_ = true;
