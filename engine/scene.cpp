@@ -435,7 +435,19 @@ Json scene_schema(int dim, const Registry& registry) {
                                         .max = 1.0})},
                 {"dt_max",
                  schema::number(
-                     {.doc = "largest time step", .unit = "s", .def = 1e-3, .gt = 0.0})}}),
+                     {.doc = "largest time step", .unit = "s", .def = 1e-3, .gt = 0.0})},
+                {"dt", schema::number({.doc = "fixed time step (the paper's approach): every "
+                                              "step takes it, shortened only to land on output "
+                                              "times; /time/cfl and /time/dt_max then do not "
+                                              "apply (default: adaptive)",
+                                       .unit = "s",
+                                       .gt = 0.0})},
+                {"dt_guard",
+                 schema::number({.doc = "with a fixed /time/dt, the run stops when dt exceeds "
+                                        "dt_guard times a module's stability limit (the limit "
+                                        "at cfl = 1; measured thresholds in docs/stability.md)",
+                                 .def = 1.0,
+                                 .gt = 0.0})}}),
            true},
           {"output",
            schema::object(
@@ -498,6 +510,8 @@ std::unique_ptr<Scene<D>> build_scene(const Json& cfg, const Registry& registry)
   sc->domain_hi = vec_at<D>(cfg, "/domain/max");
   sc->cfl = number_at(cfg, "/time/cfl");
   sc->dt_max = number_at(cfg, "/time/dt_max");
+  sc->fixed_dt = cfg["time"].contains("dt") ? number_at(cfg, "/time/dt") : 0.0;
+  sc->dt_guard = number_at(cfg, "/time/dt_guard");
   sc->end_time = number_at(cfg, "/time/end");
   sc->output_interval = number_at(cfg, "/output/interval");
   sc->checkpoint_interval = cfg["output"].contains("checkpoint_interval")

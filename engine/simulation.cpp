@@ -88,7 +88,7 @@ void Simulation<D>::build_graph() {
   graph_.add(
       "integrator/kick", GraphLevel::Kick, [this] { integrator_.kick(*scene_, first_evaluation_); },
       accelerations);
-  graph_.build();
+  graph_.build(opt_.sequential_nodes);
 }
 
 template <int D>
@@ -99,9 +99,25 @@ double Simulation<D>::choose_dt(double next_stop, std::string& binding) {
   std::vector<DtLimit> limits;
   for (const auto& m : sc.modules)
     m->dt_limits(limits);
-  for (const auto& l : limits) {
-    const double v = l.scaled ? sc.cfl * l.dt : l.dt;
-    if (v < dt) dt = v, binding = l.name;
+  if (sc.fixed_dt > 0) {
+    // A fixed step is checked against each limit at cfl = 1 (the stability bound itself).
+    dt = sc.fixed_dt;
+    binding = "/time/dt";
+    for (const auto& l : limits)
+      if (dt > sc.dt_guard * l.dt) {
+        std::ostringstream os;
+        os << "the fixed step /time/dt = " << dt << " s is " << dt / l.dt << " times the "
+           << l.name << " limit " << l.dt
+           << " s (above /time/dt_guard = " << sc.dt_guard
+           << "): the step would be unstable (docs/stability.md); lower /time/dt below "
+           << sc.dt_guard * l.dt << " s, or remove it for the adaptive step";
+        throw RunError(l.name.substr(0, l.name.find(' ')), -1, os.str());
+      }
+  } else {
+    for (const auto& l : limits) {
+      const double v = l.scaled ? sc.cfl * l.dt : l.dt;
+      if (v < dt) dt = v, binding = l.name;
+    }
   }
   const double remaining = next_stop - sc.time;
   if (dt >= remaining * (1.0 - 1e-12)) {

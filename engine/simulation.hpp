@@ -24,6 +24,7 @@ struct RunOptions {
   bool progress_tty = false;    // redraw one progress line instead of printing log lines
   const std::atomic<int>* stop_signal = nullptr;  // non-zero: finish the step and stop cleanly
   long long max_steps = 0;                        // > 0: stop after this many steps (benchmarks)
+  bool sequential_nodes = false;  // run a level's nodes one after another (benchmarks)
 };
 
 struct RunReport {

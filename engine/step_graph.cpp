@@ -18,7 +18,7 @@ void StepGraph::add(const std::string& name, GraphLevel level, std::function<voi
   nodes_.push_back(std::move(n));
 }
 
-void StepGraph::build() {
+void StepGraph::build(bool sequential) {
   if (built_) throw std::logic_error("StepGraph::build called twice");
   std::stable_sort(nodes_.begin(), nodes_.end(),
                    [](const auto& a, const auto& b) { return a->level < b->level; });
@@ -57,6 +57,13 @@ void StepGraph::build() {
   for (auto& n : nodes_) {
     if (levels.empty() || levels.back().front()->level != n->level) levels.emplace_back();
     levels.back().push_back(n.get());
+  }
+  if (sequential) {  // one chain: each node waits for the one before it
+    std::vector<std::vector<Node*>> chain;
+    for (auto& level : levels)
+      for (Node* n : level)
+        chain.push_back({n});
+    levels = std::move(chain);
   }
   for (std::size_t l = 0; l < levels.size(); ++l)
     for (Node* to : levels[l]) {

@@ -35,7 +35,9 @@ class StepGraph {
   void add(const std::string& name, GraphLevel level, std::function<void()> body,
            std::vector<std::string> writes = {});
   // Connects the nodes. Throws std::logic_error if two nodes on one level write the same field.
-  void build();
+  // sequential: the nodes of a level run one after another in the order added (for measuring
+  // what running them concurrently gains; results are the same, since they write disjoint fields).
+  void build(bool sequential = false);
   // Runs every node once and waits; rethrows the first exception a node threw.
   void fire();
 
