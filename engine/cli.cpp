@@ -190,7 +190,7 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, 
     if (!rq.out_dir.empty())
       err << "[upm] the state at the failure is in " << rq.out_dir
           << "/at_failure/ (open it in ParaView); the series and the last checkpoint are "
-             "intact (--resume may change /time/cfl)\n";
+             "intact (--resume may change /time/cfl or /time/dt)\n";
     return 1;
   } catch (const IoError& e) {
     err << "\nerror: output failed: " << e.what() << "\n";

@@ -398,18 +398,19 @@ RunReport Simulation<D>::run() {
   }
 
   std::string status = "completed";
-  if (!resumed_) {
-    sc.dt = 0;
-    graph_.fire();  // the evaluation at t = 0: a_0 and the modules' initial rates
-    first_evaluation_ = false;
-    st_.start_budget = budget();
-    if (after_step) after_step(sc);
-    write_frame(0);
-    st_.frame = 1;
-    write_checkpoint();
-  }
-  const auto wall0 = Clock::now();
+  auto wall0 = Clock::now();
   try {
+    if (!resumed_) {
+      sc.dt = 0;
+      graph_.fire();  // the evaluation at t = 0: a_0 and the modules' initial rates
+      first_evaluation_ = false;
+      st_.start_budget = budget();
+      if (after_step) after_step(sc);
+      write_frame(0);
+      st_.frame = 1;
+      write_checkpoint();
+      wall0 = Clock::now();
+    }
     while (sc.time < sc.end_time && (opt_.max_steps <= 0 || sc.step < opt_.max_steps)) {
       if (opt_.stop_signal && opt_.stop_signal->load() != 0) {
         report.signal = opt_.stop_signal->load();
@@ -444,7 +445,7 @@ RunReport Simulation<D>::run() {
       progress(seconds_since(wall0), false);
     }
   } catch (RunError& e) {
-    e.step = sc.step + 1;
+    e.step = first_evaluation_ ? 0 : sc.step + 1;  // step 0: the evaluation at t = 0
     e.time = sc.time;
     if (out_) {
       try {

@@ -108,5 +108,45 @@ TEST(StepGraph, SimulationHoldsOnlyTheNodesTheSceneUses) {
                                       "integrator/kick"}));
 }
 
+TEST(StepGraph, SequentialModeChainsEveryNode) {
+  StepGraph g;
+  Stamps s;
+  g.add("kick", GraphLevel::Kick, s.body("kick"));
+  g.add("sph", GraphLevel::Physics, s.body("sph"), {"fluid/a"});
+  g.add("dem", GraphLevel::Physics, s.body("dem"), {"slide/f"});
+  g.add("drift", GraphLevel::Drift, s.body("drift"));
+  g.build(true);
+  EXPECT_EQ(g.edges(), (std::vector<std::string>{"start -> drift", "drift -> sph", "sph -> dem",
+                                                 "dem -> kick"}));
+  for (int i = 0; i < 5; ++i)
+    g.fire();
+  for (int i = 0; i < 5; ++i)  // dem starts after sph left, every time
+    EXPECT_GT(s.spans["dem"][i].first, s.spans["sph"][i].second);
+}
+
+// Scott Russell's generator (SPH, DEM, Darcy and probe nodes on one level) run with the physics
+// nodes concurrent and one after another: the same state, bit for bit.
+TEST(StepGraph, SequentialNodesGiveTheSameResults) {
+  auto run = [](bool sequential) {
+    schema::Json doc = load_shipped("scott_russell_d0210.json");
+    apply_override(doc, "/spacing=0.01");
+    apply_override(doc, "/time/end=0.03");
+    const Registry& reg = modules::registry();
+    RunOptions opt;
+    opt.sequential_nodes = sequential;
+    Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), opt);
+    sim.run();
+    std::map<Id, Vec<2>> x;
+    for (const auto& set : sim.scene().sets)
+      for (std::size_t i = 0; i < set->size(); ++i)
+        x[set->id()[i]] = set->position()[i];
+    return x;
+  };
+  const auto a = run(false), b = run(true);
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [id, x] : a)
+    ASSERT_EQ(x, b.at(id)) << "particle " << id;
+}
+
 }  // namespace
 }  // namespace upm::test

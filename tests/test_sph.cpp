@@ -273,5 +273,34 @@ TEST(SphConfig, WallLayersMustCoverTheKernel) {
   }
 }
 
+// A fixed /time/dt: every step takes it (the output times fall on whole steps here), and a fixed
+// step above the guard times the acoustic limit stops at once, naming the module and the remedy.
+TEST(FixedStep, EveryStepTakesItAndTheGuardStopsAnUnstableOne) {
+  const Registry& reg = modules::registry();
+  auto make = [&](const std::string& dt) {
+    Json doc = load_shipped("dam_break.json");
+    apply_override(doc, "/spacing=0.0028575");  // a/20: h / c0 = 2.5e-4 s
+    apply_override(doc, "/time/end=0.02");
+    apply_override(doc, "/time/dt=" + dt);
+    return build_scene<2>(resolve_config(doc, reg), reg);
+  };
+  Simulation<2> ok(make("1e-4"), {});
+  const Json s = ok.run().summary;
+  EXPECT_NEAR(s["dt_s"]["max"].get<double>(), 1e-4, 1e-15);  // landing on an output time
+  EXPECT_NEAR(s["dt_s"]["min"].get<double>(), 1e-4, 1e-9);
+  EXPECT_NEAR(s["steps"].get<double>(), 200, 4);
+  EXPECT_EQ(s["dt_s"]["binding_steps"]["/time/dt"].get<long long>(), s["steps"].get<long long>());
+
+  Simulation<2> bad(make("5e-4"), {});
+  try {
+    bad.run();
+    FAIL() << "a fixed step twice the acoustic limit ran";
+  } catch (const RunError& e) {
+    EXPECT_EQ(e.module(), "sph/wcsph");
+    EXPECT_EQ(e.step, 1);
+    EXPECT_NE(std::string(e.what()).find("/time/dt_guard"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace upm::test

@@ -93,7 +93,9 @@ def config(thickness=4.0, spacing=1.0, friction=0.38, end=48.0, far_slope=35.0, 
         "slides; times in summary.json count "
         "from t = 0, the release is at %.1f s. River-bed sediment is water, air is neglected. Wave "
         "gauges every 5 m across the river (areas A: slide entry, mid, B: opposite bank); run-up "
-        "on the far bank from x = 700 m (the highest surface particle, same rule as the gauges)."
+        "on the far bank from x = 700 m (the highest surface particle, same rule as the gauges). "
+        "Kernel Wendland C2, not the paper's cubic spline (Eq. 4): with the cubic spline 43 %% of "
+        "the water's particles had paired by t = 6 s and 80 %% by 48 s (docs/stability.md)."
         % (math.degrees(alpha), far_slope, thickness, length, AREA, friction, release, release))
     return {
         "notes": notes,
@@ -112,7 +114,7 @@ def config(thickness=4.0, spacing=1.0, friction=0.38, end=48.0, far_slope=35.0, 
             "slide": {"density": 2100.0, "polygons": [{"points": slide}]},
         },
         "modules": {
-            "sph": {"wcsph": {"expected_max_velocity": V_EXPECTED}},
+            "sph": {"wcsph": {"kernel": "wendland_c2", "expected_max_velocity": V_EXPECTED}},
             "dem": {"hertz_mindlin": {
                 "materials": {"slide": {"youngs_modulus": 5.5e7, "poisson": 0.3},
                               "walls": {"rigid": True}},

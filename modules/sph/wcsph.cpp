@@ -22,11 +22,14 @@ namespace {
 constexpr const char* kPtr = "/modules/sph/wcsph";
 
 struct Maxima {
-  double c = 0, mu = 0, a = 0;
+  double c = 0, mu = 0, a = 0, v = 0;
+  std::size_t paired = 0;  // particles with a fluid neighbour closer than dx / 2
   void join(const Maxima& o) {
     c = std::max(c, o.c);
     mu = std::max(mu, o.mu);
     a = std::max(a, o.a);
+    v = std::max(v, o.v);
+    paired += o.paired;
   }
 };
 
@@ -45,8 +48,10 @@ template <int D>
 Json WcSph<D>::parameters(int) {
   return schema::object(
       "weakly-compressible SPH water",
-      {{"kernel", schema::string("smoothing kernel (support 2h)", "cubic_spline",
-                                 {"cubic_spline", "wendland_c2"})},
+      {{"kernel", schema::string("smoothing kernel (support 2h): wendland_c2 by default; the "
+                                 "paper's cubic_spline (Eq. 4) pairs particles at h/dx = 1.3 "
+                                 "within a second of flow (docs/stability.md)",
+                                 "wendland_c2", {"cubic_spline", "wendland_c2"})},
        {"c0", schema::number({.doc = "speed of sound; default 10 max(v_expected, sqrt(g H))",
                               .unit = "m/s",
                               .gt = 0.0})},
@@ -78,6 +83,13 @@ Json WcSph<D>::parameters(int) {
                                "z), instead of each column's own top (for water under a floating "
                                "or partly immersed body)",
                         .unit = "m"})},
+       {"max_paired_fraction",
+        schema::number({.doc = "fraction of fluid particles with a fluid neighbour closer than "
+                               "dx/2 above which the run is stopped (the pairing instability; "
+                               "1: never)",
+                        .def = 0.1,
+                        .gt = 0.0,
+                        .max = 1.0})},
        {"density_limit",
         schema::number({.doc = "compression rho/rho0 - 1 above which the run is stopped as "
                                "unstable; expansion is floored at rho0 (1 - limit)",
@@ -97,6 +109,7 @@ WcSph<D>::WcSph(const Json& p, const Json& scene) {
   alpha_ = p["artificial_viscosity"].get<double>();
   delta_ = p["delta"].get<double>();
   density_limit_ = p["density_limit"].get<double>();
+  max_paired_ = p["max_paired_fraction"].get<double>();
   clip_negative_ = p["negative_pressure"] == "clip";
   if (p.contains("c0")) c0_given_ = p["c0"].get<double>();
   if (p.contains("still_water_level")) {
@@ -168,6 +181,19 @@ void WcSph<D>::setup(Scene<D>& sc) {
     throw ConfigError(std::string(kPtr) + "/c0",
                       "cannot derive a speed of sound without gravity: give c0");
   B_ = rho0_ * c0_ * c0_ / gamma_;
+  // At rest the deepest water is compressed by (1 + rho0 g H / B)^(1/gamma) - 1: above the
+  // density limit the run would stop at its first step; say so now, with the c0 that is needed.
+  const double rest = std::pow(1.0 + rho0_ * gmag * H_ / B_, 1.0 / gamma_) - 1.0;
+  if (!(rest < density_limit_)) {
+    const double need =
+        std::sqrt(gamma_ * gmag * H_ / (std::pow(1.0 + density_limit_, gamma_) - 1.0));
+    std::ostringstream os;
+    os << "c0 = " << c0_ << " m/s compresses the " << H_ << " m deep water at rest by "
+       << 100 * rest << " %, above density_limit = " << density_limit_
+       << ": the run would stop at once; c0 must exceed " << need
+       << " m/s (and 10 x the flow speed for 1 % density error)";
+    throw ConfigError(std::string(kPtr) + "/c0", os.str());
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const double top = level_given_ ? level_ : surface[column(x[i])];
     const double p = gmag > 0 ? rho0_ * gmag * std::max(0.0, top - x[i][D - 1]) : 0.0;
@@ -300,6 +326,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   const bool diffuse = diffusion_ != Diffusion::None && delta_ > 0;
   const double hydro = 1.0 / (c0_ * c0_);  // rho^H_ab = hydro * rho0 * (g . x_ab)
   const double h = h_;
+  const double close2 = 0.25 * dx_ * dx_;
   const double alpha = alpha_;
   const V g = g_;
 
@@ -311,8 +338,10 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
           const double rhoi = rho[i], pi = p_rho2_[i], ci = sound_[i];
           V a = V::Zero();
           double dr = 0, mu_max = 0;
+          bool close = false;
           sc.grid.for_each_neighbour(xi, cells, x, support, [&](Index j, const V& dx, double r2) {
             if (j == i) return;
+            close |= r2 < close2;
             const double F = kernel.F(std::sqrt(r2));  // grad_a W = F dx
             const V dv = vi - v[j];
             const double vr = dv.dot(dx);
@@ -357,6 +386,8 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
           local.c = std::max(local.c, ci);
           local.mu = std::max(local.mu, mu_max);
           local.a = std::max(local.a, (a + g).norm());
+          local.v = std::max(local.v, vi.norm());
+          local.paired += close;
           if (!std::isfinite(dr) || !a.allFinite()) local.a = INFINITY;
         }
         return local;
@@ -368,6 +399,9 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   c_max_ = mx.c;
   mu_max_ = mx.mu;
   a_max_ = mx.a;
+  mach_max_ = std::max(mach_max_, mx.v / c0_);
+  const double paired = n ? static_cast<double>(mx.paired) / static_cast<double>(n) : 0.0;
+  paired_max_ = std::max(paired_max_, paired);
   if (!std::isfinite(a_max_)) {
     std::size_t bad = 0;
     for (std::size_t i = 0; i < n; ++i)
@@ -378,6 +412,18 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
     RunError e("sph/wcsph", fluid_->id()[bad],
                "non-finite acceleration or density rate: the run went unstable; reduce "
                "/time/cfl");
+    e.set = "fluid";
+    throw e;
+  }
+  if (paired > max_paired_) {
+    std::ostringstream os;
+    os << 100 * paired << " % of the fluid particles have a fluid neighbour closer than dx/2 "
+       << "(above " << kPtr << "/max_paired_fraction = " << max_paired_
+       << "): the pairing instability"
+       << (kernel_ == KernelKind::CubicSpline ? " of the cubic spline kernel" : "")
+       << " (docs/stability.md); use " << kPtr << "/kernel = \"wendland_c2\""
+       << (kernel_ == KernelKind::WendlandC2 ? " with a larger /h_over_dx" : "");
+    RunError e("sph/wcsph", -1, os.str());
     e.set = "fluid";
     throw e;
   }
@@ -413,6 +459,8 @@ Json WcSph<D>::info() const {
           {"expected_max_velocity_m_per_s", v_expected_},
           {"h_m", h_},
           {"kernel", kernel_ == KernelKind::WendlandC2 ? "wendland_c2" : "cubic_spline"},
+          {"max_mach", mach_max_},
+          {"max_paired_fraction", paired_max_},
           {"density_diffusion", diffusion_ == Diffusion::None      ? "none"
                                 : diffusion_ == Diffusion::Molteni ? "molteni"
                                                                    : "fourtakas"}};
@@ -421,7 +469,8 @@ Json WcSph<D>::info() const {
 template <int D>
 Json WcSph<D>::save_state() const {
   return {{"c0", c0_},       {"B", B_},           {"H", H_},        {"v_expected", v_expected_},
-          {"c_max", c_max_}, {"mu_max", mu_max_}, {"a_max", a_max_}};
+          {"c_max", c_max_}, {"mu_max", mu_max_}, {"a_max", a_max_},
+          {"mach_max", mach_max_}, {"paired_max", paired_max_}};
 }
 
 template <int D>
@@ -433,6 +482,8 @@ void WcSph<D>::load_state(const Json& s) {
   c_max_ = s.at("c_max").get<double>();
   mu_max_ = s.at("mu_max").get<double>();
   a_max_ = s.at("a_max").get<double>();
+  mach_max_ = s.at("mach_max").get<double>();
+  paired_max_ = s.at("paired_max").get<double>();
 }
 
 template class WcSph<2>;

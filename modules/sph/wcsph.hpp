@@ -89,7 +89,7 @@ class WcSph final : public Module<D> {
   // Parameters.
   KernelKind kernel_;
   Diffusion diffusion_;
-  double gamma_, nu_, alpha_, delta_, density_limit_;
+  double gamma_, nu_, alpha_, delta_, density_limit_, max_paired_;
   double c0_given_ = 0, v_expected_given_ = 0;
   bool clip_negative_ = false;
   bool level_given_ = false;
@@ -108,6 +108,8 @@ class WcSph final : public Module<D> {
   std::vector<double> p_rho2_, sound_, wall_p_rho2_, wall_mass_;
   // Limits from the last compute().
   double c_max_ = 0, mu_max_ = 0, a_max_ = 0;
+  // Run maxima: flow speed over c0, fraction of paired particles.
+  double mach_max_ = 0, paired_max_ = 0;
 };
 
 }  // namespace upm::sph
