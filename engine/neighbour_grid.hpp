@@ -71,6 +71,33 @@ class NeighbourGrid {
     return k;
   }
 
+  // Marks (sets to 1) in `mask` (cell_count() entries) every cell whose neighbourhood, as
+  // for_each_neighbour scans it, holds a particle of b: a particle in an unmarked cell has no
+  // neighbour in b. Lets a pass over one set skip the particles far from another.
+  void mark_neighbourhoods(const Binned& b, std::vector<std::uint8_t>& mask) const {
+    mask.resize(ncells_, 0);
+    for (std::size_t k = 0; k < ncells_; ++k) {
+      if (b.cell_start[k + 1] == b.cell_start[k]) continue;
+      std::array<int, D> c;
+      std::size_t rest = k;
+      for (int d = 0; d < D; ++d) {
+        c[d] = static_cast<int>(rest % static_cast<std::size_t>(n_[d]));
+        rest /= static_cast<std::size_t>(n_[d]);
+      }
+      std::array<int, D> lo, hi;
+      for (int d = 0; d < D; ++d)
+        lo[d] = std::max(c[d] - 1, 0), hi[d] = std::min(c[d] + 1, n_[d] - 1);
+      std::array<int, D> cc = lo;
+      while (true) {
+        mask[linear(cc)] = 1;
+        int d = 0;
+        while (d < D && ++cc[d] > hi[d])
+          cc[d] = lo[d], ++d;
+        if (d == D) break;
+      }
+    }
+  }
+
   // Sorts the particles of one set into cells. Throws RunError naming the particle (lowest id
   // first) if one is outside the domain or not finite.
   void bin(const std::vector<V>& x, const std::vector<Id>& id, Binned& b) const {

@@ -446,7 +446,7 @@ Json scene_schema(int dim, const Registry& registry) {
                  schema::number({.doc = "with a fixed /time/dt, the run stops when dt exceeds "
                                         "dt_guard times a module's stability limit (the limit "
                                         "at cfl = 1; measured thresholds in docs/stability.md)",
-                                 .def = 0.5,
+                                 .def = 0.4,
                                  .gt = 0.0})}}),
            true},
           {"output",

@@ -58,3 +58,8 @@ add_dependencies(test_huangping upm-engine)
 add_test(NAME HellerHager.Estimates
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_heller_hager.py -v)
 set_tests_properties(HellerHager.Estimates PROPERTIES LABELS unit TIMEOUT 120)
+
+# The sweep tools' measures and the thread-scaling tool on a tiny scene (Debian's python3).
+add_test(NAME SweepTools.Measures
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep_tools.py -v)
+set_tests_properties(SweepTools.Measures PROPERTIES LABELS unit TIMEOUT 300)

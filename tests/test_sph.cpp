@@ -284,14 +284,14 @@ TEST(FixedStep, EveryStepTakesItAndTheGuardStopsAnUnstableOne) {
     apply_override(doc, "/time/dt=" + dt);
     return build_scene<2>(resolve_config(doc, reg), reg);
   };
-  Simulation<2> ok(make("1e-4"), {});
+  Simulation<2> ok(make("5e-5"), {});  // 0.2 h / c0
   const Json s = ok.run().summary;
-  EXPECT_NEAR(s["dt_s"]["max"].get<double>(), 1e-4, 1e-15);  // landing on an output time
-  EXPECT_NEAR(s["dt_s"]["min"].get<double>(), 1e-4, 1e-9);
-  EXPECT_NEAR(s["steps"].get<double>(), 200, 4);
+  EXPECT_NEAR(s["dt_s"]["max"].get<double>(), 5e-5, 1e-15);  // landing on an output time
+  EXPECT_NEAR(s["dt_s"]["min"].get<double>(), 5e-5, 1e-9);
+  EXPECT_NEAR(s["steps"].get<double>(), 400, 4);
   EXPECT_EQ(s["dt_s"]["binding_steps"]["/time/dt"].get<long long>(), s["steps"].get<long long>());
 
-  Simulation<2> bad(make("5e-4"), {});
+  Simulation<2> bad(make("1.5e-4"), {});  // 0.6 h / c0: above the guard (0.4 x the limit)
   try {
     bad.run();
     FAIL() << "a fixed step twice the acoustic limit ran";
@@ -299,6 +299,48 @@ TEST(FixedStep, EveryStepTakesItAndTheGuardStopsAnUnstableOne) {
     EXPECT_EQ(e.module(), "sph/wcsph");
     EXPECT_EQ(e.step, 1);
     EXPECT_NE(std::string(e.what()).find("/time/dt_guard"), std::string::npos) << e.what();
+  }
+}
+
+// The pairing instability: the paper's cubic spline at h/dx = 1.3 pairs the particles of a tank at
+// rest within about a second (measured: 55 % by 1.5 s, docs/stability.md) and the run-time guard
+// stops it, naming the remedy; Wendland C2 (the default) keeps every particle apart.
+TEST(Pairing, CubicSplineIsStoppedWendlandStaysApart) {
+  const Registry& reg = modules::registry();
+  auto make = [&](const std::string& kernel) {
+    Json doc = load_shipped("hydrostatic.json");
+    apply_override(doc, "/time/end=2");
+    apply_override(doc, "/modules/sph/wcsph/kernel=\"" + kernel + "\"");
+    return build_scene<2>(resolve_config(doc, reg), reg);
+  };
+  Simulation<2> cubic(make("cubic_spline"), {});
+  try {
+    cubic.run();
+    FAIL() << "the cubic spline ran 2 s in a still tank without pairing";
+  } catch (const RunError& e) {
+    EXPECT_EQ(e.module(), "sph/wcsph");
+    EXPECT_NE(std::string(e.what()).find("pairing"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("wendland_c2"), std::string::npos) << e.what();
+    EXPECT_GT(e.time, 0.2);  // not at the start: the lattice is regular then
+  }
+  Simulation<2> wendland(make("wendland_c2"), {});
+  const Json s = wendland.run().summary;
+  EXPECT_LT(s["modules"]["sph/wcsph"]["max_paired_fraction"].get<double>(), 0.01);
+  EXPECT_LT(s["modules"]["sph/wcsph"]["max_mach"].get<double>(), 0.1);  // water at rest
+}
+
+// A speed of sound too low for the depth compresses the water at rest beyond the density limit:
+// refused before the first step, with the c0 needed.
+TEST(Pairing, SoundSpeedTooLowForTheDepthIsRefused) {
+  Json doc = load_shipped("hydrostatic.json");  // 0.3 m deep: c0 must exceed 1.976 m/s
+  apply_override(doc, "/modules/sph/wcsph/c0=1.5");
+  const Registry& reg = modules::registry();
+  try {
+    build_scene<2>(resolve_config(doc, reg), reg);
+    FAIL() << "c0 = 1.5 m/s accepted for 0.3 m of water";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.where(), "/modules/sph/wcsph/c0");
+    EXPECT_NE(std::string(e.what()).find("1.976"), std::string::npos) << e.what();
   }
 }
 

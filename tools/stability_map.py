@@ -122,7 +122,7 @@ def sweep_acoustic(R):
         R.run("acoustic", "dam_break.json", "WCSPH symplectic, fixed dt", "dt c0 / h", r,
               base + [f"/time/dt={r * h / c0!r}"])
     # The guard at its default (1): a fixed dt just above the limit stops at once, with a hint.
-    R.run("acoustic", "dam_break.json", "same, dt_guard = 1 (default)", "dt c0 / h", 1.2,
+    R.run("acoustic", "dam_break.json", "same, dt_guard at its default", "dt c0 / h", 1.2,
           base[:-1] + [f"/time/dt={1.2 * h / c0!r}"])
 
 
@@ -148,7 +148,7 @@ def sweep_dem(R):
     for r in [0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.4, 2.0]:
         R.run("dem", "granular_collapse.json", "Hertz-Mindlin, fixed dt", "dt / t_Rayleigh", r,
               base + [f"/time/dt={r * tr!r}"], energy_growth, 1.0, set_name="grains")
-    R.run("dem", "granular_collapse.json", "same, dt_guard = 1 (default)", "dt / t_Rayleigh", 1.4,
+    R.run("dem", "granular_collapse.json", "same, dt_guard at its default", "dt / t_Rayleigh", 1.4,
           base[:-1] + [f"/time/dt={1.4 * tr!r}"], energy_growth, 1.0, set_name="grains")
 
 
@@ -157,8 +157,12 @@ def sweep_viscosity(R):
     rho_g_H = 1000 * 9.81 * 2 * A
     dx = A / 40
 
+    disorder = {}
+
     def noise(out, s):
         pts, d = ua.read_vtu(ua.series(out, "fluid")[-1][1], ["pressure"])
+        nn = ua.nearest_neighbour_distances(pts[:, :2])
+        disorder[out] = float(np.std(nn) / np.mean(nn))  # 0 on a lattice
         return ua.pressure_noise(pts[:, :2], d["pressure"], 2 * 1.3 * dx, rho_g_H)
 
     results = {}
@@ -168,17 +172,24 @@ def sweep_viscosity(R):
             row = R.run("viscosity", "dam_break.json", label, "alpha", av,
                         base + [f"/modules/sph/wcsph/artificial_viscosity={av}",
                                 f'/modules/sph/wcsph/density_diffusion="{dd}"'], noise)
+            out = os.path.join(R.workdir, f"run{R.n:03d}")
+            if out in disorder:
+                row["message"] = f"disorder (std/mean of the nearest-neighbour distance) " \
+                                 f"{disorder[out]:.3g}"
             results[label] = row
     # Degraded: pressure noise more than twice the shipped settings' (alpha 0.01, Fourtakas).
     ref = float(results["alpha 0.01, diffusion fourtakas"]["measure"] or "nan")
     for row in results.values():
         if row["outcome"] == "stable" and float(row["measure"]) > 2 * ref:
             row["outcome"] = "degraded"
-            row["message"] = f"pressure noise {float(row['measure']):.3g} > 2 x {ref:.3g} (shipped)"
+            row["message"] = f"pressure noise {float(row['measure']):.3g} > 2 x {ref:.3g} " \
+                             f"(shipped); " + row["message"]
 
 
 def sweep_pairing(R):
-    base = ["/time/end=1.5", "/output/interval=0.5"]
+    # Room for walls as thick as the support (2h) at the largest h/dx.
+    base = ["/time/end=1.5", "/output/interval=0.5", "/domain/min=[-0.08,-0.08]",
+            "/domain/max=[0.58,0.65]"]
     dx = 0.01
 
     def paired(out, s):
@@ -260,6 +271,8 @@ def main():
     ap.add_argument("--only", default=",".join(SWEEPS), help="comma-separated sweeps")
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--plot-only", action="store_true", help="redraw OUT.png from OUT.csv")
+    ap.add_argument("--merge", action="store_true",
+                    help="replace only the --only sweeps' rows of an existing OUT.csv")
     args = ap.parse_args()
     if args.plot_only:
         with open(args.out + ".csv") as f:
@@ -274,11 +287,17 @@ def main():
             sys.exit(f"error: unknown sweep '{name}' (known: {', '.join(SWEEPS)})")
         SWEEPS[name](R)
     shutil.rmtree(work, ignore_errors=True)
+    rows = R.rows
+    if args.merge and os.path.exists(args.out + ".csv"):
+        with open(args.out + ".csv") as f:
+            old = [r for r in csv.DictReader(f) if r["sweep"] not in args.only.split(",")]
+        order = list(SWEEPS)
+        rows = sorted(old + rows, key=lambda r: order.index(r["sweep"]))  # stable: runs in order
     with open(args.out + ".csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(R.rows[0]))
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
-        w.writerows(R.rows)
-    plot(R.rows, args.out + ".png")
+        w.writerows(rows)
+    plot(rows, args.out + ".png")
     print(f"wrote {args.out}.csv and {args.out}.png")
 
 

@@ -116,7 +116,7 @@ def main():
     ax[2].axhline(1.0, color="grey", ls=":")
     ax[2].set(xlabel="threads", ylabel="sequential wall / concurrent wall",
               title="gain of running the physics nodes concurrently")
-    for a in ax[:2]:
+    for a in ax:
         a.set_xticks(threads)
     fig.suptitle(f"{os.path.relpath(args.config, ROOT)} {' '.join(args.set)}, {args.steps} steps, "
                  f"best of {args.repeat}", fontsize=10)

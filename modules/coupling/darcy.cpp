@@ -155,8 +155,14 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
   const auto& m = fluid_->mass();
   const double rc = 2.0 * h_;
   f_start_.assign(n + 1, 0);
+  // Only fluid particles in cells next to a solid can have pairs: the others skip both scans.
+  near_solid_.assign(sc.grid.cell_count(), 0);
+  for (const auto& S : solids_)
+    sc.grid.mark_neighbourhoods(sc.cells(*S.set), near_solid_);
+  const auto& fcell = sc.cells(*fluid_).cell;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      if (!near_solid_[fcell[i]]) continue;  // f_start_[i + 1] stays 0
       Index count = 0;
       for (const auto& S : solids_)
         sc.grid.for_each_neighbour(x[i], sc.cells(*S.set), S.set->position(), rc,
@@ -171,6 +177,10 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
   auto& S_F = *fraction_;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      if (!near_solid_[fcell[i]]) {
+        S_F[i] = 0;
+        continue;
+      }
       Index next = f_start_[i];
       double sum = 0;
       for (std::uint32_t k = 0; k < solids_.size(); ++k) {

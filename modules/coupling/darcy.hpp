@@ -161,6 +161,7 @@ class Darcy final : public Module<D> {
   std::vector<Solid> solids_;
   // Pairs of the current step, grouped by fluid slot (CSR).
   std::vector<Index> f_start_;
+  std::vector<std::uint8_t> near_solid_;  // per grid cell: next to a solid particle
   std::vector<Pair> pairs_;
   std::vector<Index> f_coupled_;
   std::array<std::vector<V>, kSlots> fv_;
