@@ -172,11 +172,9 @@ def main():
     ap.add_argument("--plot-only", action="store_true")
     args = ap.parse_args()
     if args.plot_only:
-        with open(args.out + ".csv") as f:
-            plot(list(csv.DictReader(f)), args.out + ".png")
+        plot(ua.read_rows(args.out + ".csv"), args.out + ".png")
         return
-    if not os.access(ua.ENGINE, os.X_OK):
-        sys.exit(f"error: {ua.ENGINE} not found: build first (cmake --build build)")
+    ua.require_engine()
     options = args.options.split(",")
     for o in options:
         if o not in OPTIONS:
@@ -191,10 +189,7 @@ def main():
         print(f"{row['case']:<14} {row['options']:<21} {row['resolution']:<12} "
               f"{row['wall_time_s']:>8} s  error {row['error'] or '-':<9} {row['status'][:90]}",
               flush=True)
-        with open(args.out + ".csv", "w", newline="") as f:  # rewritten after every run
-            w = csv.DictWriter(f, fieldnames=fields)
-            w.writeheader()
-            w.writerows(rows)
+        ua.write_rows(args.out + ".csv", rows, fields)  # rewritten after every run
 
     cases = args.cases.split(",")
     if "dam_break" in cases:

@@ -30,7 +30,6 @@ whole map stays short; each names its scene in the CSV):
             number max|v| / c0 reached, and the wave amplitude against the shipped c0.
 """
 import argparse
-import csv
 import math
 import os
 import shutil
@@ -275,11 +274,9 @@ def main():
                     help="replace only the --only sweeps' rows of an existing OUT.csv")
     args = ap.parse_args()
     if args.plot_only:
-        with open(args.out + ".csv") as f:
-            plot(list(csv.DictReader(f)), args.out + ".png")
+        plot(ua.read_rows(args.out + ".csv"), args.out + ".png")
         return
-    if not os.access(ua.ENGINE, os.X_OK):
-        sys.exit(f"error: {ua.ENGINE} not found: build first (cmake --build build)")
+    ua.require_engine()
     work = tempfile.mkdtemp(prefix="upm-stability-")
     R = Runner(work, args.threads)
     for name in args.only.split(","):
@@ -289,14 +286,10 @@ def main():
     shutil.rmtree(work, ignore_errors=True)
     rows = R.rows
     if args.merge and os.path.exists(args.out + ".csv"):
-        with open(args.out + ".csv") as f:
-            old = [r for r in csv.DictReader(f) if r["sweep"] not in args.only.split(",")]
+        old = [r for r in ua.read_rows(args.out + ".csv") if r["sweep"] not in args.only.split(",")]
         order = list(SWEEPS)
         rows = sorted(old + rows, key=lambda r: order.index(r["sweep"]))  # stable: runs in order
-    with open(args.out + ".csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    ua.write_rows(args.out + ".csv", rows)
     plot(rows, args.out + ".png")
     print(f"wrote {args.out}.csv and {args.out}.png")
 

@@ -8,6 +8,7 @@ wall plus half a spacing; the front's RMS relative error against Martin & Moyce'
 over 0.8 <= T <= 3.4 after one fitted shift |dT| <= 0.3, the residual height's with no shift. Here
 they are sampled at the output frames (the tests sample every step), so set /output/interval small.
 """
+import csv
 import json
 import math
 import os
@@ -20,6 +21,23 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENGINE = os.path.join(ROOT, "build", "apps", "upm-engine")
 REFERENCE = os.path.join(os.path.dirname(ROOT), "shared", "reference")
+
+
+def require_engine():
+    if not os.access(ENGINE, os.X_OK):
+        raise SystemExit(f"error: {ENGINE} not found: build first (cmake --build build)")
+
+
+def read_rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def write_rows(path, rows, fields=None):
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields or list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
 
 
 def run_engine(config, overrides, out, threads=None, timeout=None):
