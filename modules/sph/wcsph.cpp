@@ -333,14 +333,28 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   const Maxima mx = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, n, 256), Maxima{},
       [&](const tbb::blocked_range<std::size_t>& r, Maxima local) {
+        // The neighbours are gathered first and then summed in a plain loop: the accumulators
+        // stay in registers (summed inside the grid's callback, they went through memory on
+        // every pair). Same pairs, same order, same sums.
+        std::vector<Index> nbr;
+        std::vector<double> nr2;
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
           const V xi = x[i], vi = v[i];
           const double rhoi = rho[i], pi = p_rho2_[i], ci = sound_[i];
+          nbr.clear();
+          nr2.clear();
+          sc.grid.for_each_neighbour(xi, cells, x, support, [&](Index j, const V&, double r2) {
+            if (j == i) return;
+            nbr.push_back(j);
+            nr2.push_back(r2);
+          });
           V a = V::Zero();
           double dr = 0, mu_max = 0;
           bool close = false;
-          sc.grid.for_each_neighbour(xi, cells, x, support, [&](Index j, const V& dx, double r2) {
-            if (j == i) return;
+          for (std::size_t k = 0; k < nbr.size(); ++k) {
+            const Index j = nbr[k];
+            const double r2 = nr2[k];
+            const V dx = xi - x[j];
             close |= r2 < close2;
             const double F = kernel.F(std::sqrt(r2));  // grad_a W = F dx
             const V dv = vi - v[j];
@@ -360,7 +374,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
               if (fourtakas) psi -= hydro * rho0_ * g.dot(dx);
               dr += diff * (mj / rhoj) * psi * F * r2 / (r2 + eta2);
             }
-          });
+          }
           if (walls_) {
             const auto& xw = walls_->position();
             const auto& wcells = sc.cells(*walls_);
