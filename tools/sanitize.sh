@@ -20,7 +20,10 @@ if [[ "$what" == asan || "$what" == all ]]; then
     -E "ThreadCount|EveryShippedScene|DamBreak|ScottRussell|DarcyFloating|CoupledScene"
 fi
 if [[ "$what" == tsan || "$what" == all ]]; then
-  cmake -S . -B build-tsan -DUPM_SANITIZE=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo
+  # oneTBB itself instrumented (Debian's is not): built once from Debian's source package.
+  bash tools/build_tsan_tbb.sh
+  cmake -S . -B build-tsan -DUPM_SANITIZE=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DTBB_DIR="$PWD/build-tsan-tbb/install/lib/cmake/TBB"
   cmake --build build-tsan -j"$jobs" --target test_graph test_pipeline
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
     ctest --test-dir build-tsan -R "^(StepGraph|Determinism|Ballistic)\." --output-on-failure -j1
