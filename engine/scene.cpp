@@ -434,8 +434,7 @@ Json scene_schema(int dim, const Registry& registry) {
                                         .gt = 0.0,
                                         .max = 1.0})},
                 {"dt_max",
-                 schema::number(
-                     {.doc = "largest time step", .unit = "s", .def = 1e-3, .gt = 0.0})},
+                 schema::number({.doc = "largest time step", .unit = "s", .def = 1e-3, .gt = 0.0})},
                 {"dt", schema::number({.doc = "fixed time step (the paper's approach): every "
                                               "step takes it, shortened only to land on output "
                                               "times; /time/cfl and /time/dt_max then do not "

@@ -106,9 +106,8 @@ double Simulation<D>::choose_dt(double next_stop, std::string& binding) {
     for (const auto& l : limits)
       if (dt > sc.dt_guard * l.dt) {
         std::ostringstream os;
-        os << "the fixed step /time/dt = " << dt << " s is " << dt / l.dt << " times the "
-           << l.name << " limit " << l.dt
-           << " s (above /time/dt_guard = " << sc.dt_guard
+        os << "the fixed step /time/dt = " << dt << " s is " << dt / l.dt << " times the " << l.name
+           << " limit " << l.dt << " s (above /time/dt_guard = " << sc.dt_guard
            << "): the step would be unstable (docs/stability.md); lower /time/dt below "
            << sc.dt_guard * l.dt << " s, or remove it for the adaptive step";
         throw RunError(l.name.substr(0, l.name.find(' ')), -1, os.str());

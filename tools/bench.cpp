@@ -40,11 +40,10 @@ int bench(const schema::Json& resolved, const std::vector<int>& threads, long lo
   const Registry& reg = modules::registry();
   double base = 0;
   std::vector<BenchRow> rows;
-  std::cout << std::left << std::setw(8) << "threads" << std::setw(12) << "nodes"
-            << std::setw(11) << "particles" << std::setw(8) << "steps" << std::setw(10)
-            << "wall_s" << std::setw(16) << "p-steps/s" << std::setw(20)
-            << (set_name + " p-steps/s") << std::setw(16) << "force evals/s" << std::setw(9)
-            << "speedup"
+  std::cout << std::left << std::setw(8) << "threads" << std::setw(12) << "nodes" << std::setw(11)
+            << "particles" << std::setw(8) << "steps" << std::setw(10) << "wall_s" << std::setw(16)
+            << "p-steps/s" << std::setw(20) << (set_name + " p-steps/s") << std::setw(16)
+            << "force evals/s" << std::setw(9) << "speedup"
             << "seconds per node\n";
   for (const int t : threads)
     for (const bool sequential : {false, true}) {
@@ -157,8 +156,9 @@ int main(int argc, char** argv) {
     }
     std::cout << "upm-bench: " << config << ", spacing " << resolved["spacing"] << " m, " << steps
               << " steps\n";
-    return resolved["dimension"] == 3 ? bench<3>(resolved, threads, steps, set_name, sequential, csv)
-                                      : bench<2>(resolved, threads, steps, set_name, sequential, csv);
+    return resolved["dimension"] == 3
+               ? bench<3>(resolved, threads, steps, set_name, sequential, csv)
+               : bench<2>(resolved, threads, steps, set_name, sequential, csv);
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;

@@ -482,9 +482,15 @@ Json WcSph<D>::info() const {
 
 template <int D>
 Json WcSph<D>::save_state() const {
-  return {{"c0", c0_},       {"B", B_},           {"H", H_},        {"v_expected", v_expected_},
-          {"c_max", c_max_}, {"mu_max", mu_max_}, {"a_max", a_max_},
-          {"mach_max", mach_max_}, {"paired_max", paired_max_}};
+  return {{"c0", c0_},
+          {"B", B_},
+          {"H", H_},
+          {"v_expected", v_expected_},
+          {"c_max", c_max_},
+          {"mu_max", mu_max_},
+          {"a_max", a_max_},
+          {"mach_max", mach_max_},
+          {"paired_max", paired_max_}};
 }
 
 template <int D>
