@@ -8,4 +8,4 @@ apt-get install -y --no-install-recommends \
   libtbb-dev libeigen3-dev libvtk9-dev libcli11-dev nlohmann-json3-dev libvalijson-dev \
   libgtest-dev libgmock-dev \
   clang libclang-rt-14-dev \
-  python3 python3-matplotlib python3-scipy python3-vtk9
+  python3 python3-matplotlib python3-scipy python3-vtk9 xz-utils

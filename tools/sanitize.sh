@@ -14,7 +14,8 @@ if [[ "$what" == asan || "$what" == all ]]; then
   # UBSan's vptr check is off (CMakeLists.txt): oneTBB's flow graph downcasts a task pointer in
   # its own header (_flow_graph_impl.h:368, apply_body_task_bypass) in every graph. Every other
   # UBSan check is on and fatal.
-  ASAN_OPTIONS=detect_leaks=1:halt_on_error=1 LSAN_OPTIONS=suppressions=$PWD/tools/lsan.supp \
+  # LeakSanitizer needs ptrace; UPM_LSAN=0 turns it off where that is denied (.ci/run does).
+  ASAN_OPTIONS=detect_leaks=${UPM_LSAN:-1}:halt_on_error=1 LSAN_OPTIONS=suppressions=$PWD/tools/lsan.supp \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan -L "unit|coupling" --output-on-failure -j"$jobs" \
     -E "ThreadCount|EveryShippedScene|DamBreak|ScottRussell|DarcyFloating|CoupledScene"
