@@ -107,7 +107,8 @@ inline DamBreakResult run_dam_break(const std::vector<std::string>& overrides, i
     }
     return std::sqrt(s / front_ref.size());
   };
-  for (double shift = -0.3; shift <= 0.3 + 1e-12; shift += 0.001) {
+  for (int k = -300; k <= 300; ++k) {  // dT in steps of 0.001, the bounds exact (no drift)
+    const double shift = k / 1000.0;
     const double e = rms_at(shift);
     if (e < r.front_rms) r.front_rms = e, r.front_shift = shift;
   }

@@ -61,7 +61,8 @@ TEST(DamBreakValidation, OptionStudy) {
       {"alpha = 0.05", {"/modules/sph/wcsph/artificial_viscosity=0.05"}},
       {"Molteni-Colagrossi diffusion", {"/modules/sph/wcsph/density_diffusion=\"molteni\""}},
       {"no density diffusion", {"/modules/sph/wcsph/density_diffusion=\"none\""}},
-      {"Wendland C2", {"/modules/sph/wcsph/kernel=\"wendland_c2\""}},
+      {"cubic spline (the paper's)",
+       {"/modules/sph/wcsph/kernel=\"cubic_spline\"", "/modules/sph/wcsph/max_paired_fraction=1"}},
   };
   for (const auto& [name, overrides] : variants) {
     try {

@@ -134,7 +134,7 @@ def dam_break_errors(out, a, dx, g=9.81):
     ref = [(r[1], r[2]) for r in reference_rows("martin_moyce_1952_front.csv")
            if r[0] == 2.25 and 0.8 <= r[1] <= 3.4]
     best, shift = math.inf, 0.0
-    for s in np.arange(-0.3, 0.3 + 1e-12, 0.001):
+    for s in (k / 1000.0 for k in range(-300, 301)):  # the bounds exact, as in the tests
         e = math.sqrt(sum(((np.interp(Tr - s, T, Z) - Zr) / Zr) ** 2 for Tr, Zr in ref) / len(ref))
         if e < best:
             best, shift = e, float(s)
