@@ -187,7 +187,11 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, 
     if (e.particle() >= 0)
       err << ", particle " << e.particle() << (e.set.empty() ? "" : " of set " + e.set);
     err << ": " << e.what() << "\n";
-    if (!rq.out_dir.empty())
+    if (!rq.out_dir.empty() && e.step == 0)  // the evaluation at t = 0: nothing written yet
+      err << "[upm] the initial state is in " << rq.out_dir
+          << "/at_failure/ (open it in ParaView); the run failed before its first frame, so "
+             "there is no series or checkpoint: fix the scene and start it again\n";
+    else if (!rq.out_dir.empty())
       err << "[upm] the state at the failure is in " << rq.out_dir
           << "/at_failure/ (open it in ParaView); the series and the last checkpoint are "
              "intact (--resume may change /time/cfl or /time/dt)\n";

@@ -35,8 +35,8 @@ class Scene {
   double h = 0;         // smoothing length [m]
   V gravity = V::Zero();
   V domain_lo = V::Zero(), domain_hi = V::Zero();
-  double fixed_dt = 0;  // > 0: /time/dt, every step takes it
-  double dt_guard = 1;  // a fixed dt above dt_guard x a module's limit stops the run
+  double fixed_dt = 0;    // > 0: /time/dt, every step takes it
+  double dt_guard = 0.4;  // a fixed dt above dt_guard x a module's limit stops the run
   double cfl = 0.2, dt_max = 1e-3, end_time = 0, output_interval = 1, checkpoint_interval = 10;
   int reorder_interval = 25;
 

@@ -186,6 +186,25 @@ TEST(Cli, RunFailureExitsOneNamingStepTimeModuleAndParticle) {
   EXPECT_EQ(count_vtu(tmp.path() / "o" / "fluid"), times.size());
 }
 
+// A failure in the evaluation at t = 0 (a grain generated 0.4 r into the floor) is step 0: the
+// summary and the initial state are written, and the message does not promise a series.
+TEST(Cli, FailureAtTheFirstEvaluationIsStepZero) {
+  TempDir tmp;
+  const auto r = run_engine("--config " + std::string(UPM_CONFIG_DIR) +
+                            "/granular_collapse.json --set "
+                            "'/sets/grains/points=[{\"position\":[0.5,0.0015]}]' --out " +
+                            tmp.str("o"));
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("step 0, t = 0 s, module dem/hertz_mindlin"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("no series or checkpoint"), std::string::npos) << r.output;
+  const Json s = Json::parse(read_file(tmp.path() / "o" / "summary.json"));
+  EXPECT_EQ(s["status"], "failed");
+  EXPECT_EQ(s["step"], 0);
+  EXPECT_TRUE(fs::exists(tmp.path() / "o" / "at_failure" / "grains.vtu"));
+  EXPECT_FALSE(fs::exists(tmp.path() / "o" / "grains.pvd"));
+}
+
 // Starts the engine with SIGINT ignored (as a script's background job inherits it), signals it
 // once its series exists, and checks the clean stop.
 void check_signal(int sig, int expected_code) {

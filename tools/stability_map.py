@@ -76,7 +76,8 @@ class Runner:
 
     def run(self, sweep, scene, method, param, value, overrides, measure=None, bound=None,
             set_name="fluid"):
-        """Runs one case; measure(out, summary) -> float, degraded when above bound."""
+        """Runs one case; measure(out, summary) -> float or (float, note), degraded when the float
+        is above bound; the note goes to the row's message."""
         self.n += 1
         out = os.path.join(self.workdir, f"run{self.n:03d}")
         rc, summary, err, wall = ua.run_engine(os.path.join(CFG, scene), overrides, out,
@@ -88,8 +89,10 @@ class Runner:
                 outcome, msg = "defect", "non-finite values in the last frame"
             elif measure:
                 m = measure(out, summary)
+                m, msg = m if isinstance(m, tuple) else (m, "")
                 if bound is not None and not (m <= bound):
-                    outcome, msg = "degraded", f"measure {m:.3g} above {bound:.3g}"
+                    outcome = "degraded"
+                    msg = f"measure {m:.3g} above {bound:.3g}" + (f"; {msg}" if msg else "")
         row = {"sweep": sweep, "scene": scene, "method": method, "parameter": param,
                "value": f"{value:.6g}", "outcome": outcome,
                "measure": f"{m:.6g}" if m != "" else "", "wall_time_s": f"{wall:.3g}",
@@ -156,13 +159,12 @@ def sweep_viscosity(R):
     rho_g_H = 1000 * 9.81 * 2 * A
     dx = A / 40
 
-    disorder = {}
-
     def noise(out, s):
         pts, d = ua.read_vtu(ua.series(out, "fluid")[-1][1], ["pressure"])
         nn = ua.nearest_neighbour_distances(pts[:, :2])
-        disorder[out] = float(np.std(nn) / np.mean(nn))  # 0 on a lattice
-        return ua.pressure_noise(pts[:, :2], d["pressure"], 2 * 1.3 * dx, rho_g_H)
+        disorder = float(np.std(nn) / np.mean(nn))  # 0 on a lattice
+        return (ua.pressure_noise(pts[:, :2], d["pressure"], 2 * 1.3 * dx, rho_g_H),
+                f"disorder (std/mean of the nearest-neighbour distance) {disorder:.3g}")
 
     results = {}
     for av in [0.01, 0.0]:
@@ -171,10 +173,6 @@ def sweep_viscosity(R):
             row = R.run("viscosity", "dam_break.json", label, "alpha", av,
                         base + [f"/modules/sph/wcsph/artificial_viscosity={av}",
                                 f'/modules/sph/wcsph/density_diffusion="{dd}"'], noise)
-            out = os.path.join(R.workdir, f"run{R.n:03d}")
-            if out in disorder:
-                row["message"] = f"disorder (std/mean of the nearest-neighbour distance) " \
-                                 f"{disorder[out]:.3g}"
             results[label] = row
     # Degraded: pressure noise more than twice the shipped settings' (alpha 0.01, Fourtakas).
     ref = float(results["alpha 0.01, diffusion fourtakas"]["measure"] or "nan")
@@ -216,14 +214,12 @@ def sweep_mach(R):
         for _, path in ua.series(out, "fluid"):
             _, d = ua.read_vtu(path, ["velocity"])
             vmax = max(vmax, float(np.max(np.linalg.norm(d["velocity"], axis=1))))
-        R.amplitude = s.get("max_wave_amplitude_m", math.nan)
-        return vmax / s["modules"]["sph/wcsph"]["c0_m_per_s"]
+        return (vmax / s["modules"]["sph/wcsph"]["c0_m_per_s"],
+                f"max wave amplitude {s.get('max_wave_amplitude_m', math.nan):.3g} m")
 
     for c0 in [40, 50, 60, 80, 120, 200, 357]:
-        row = R.run("mach", "huangping.json", "WCSPH, c0 set", "c0 [m/s]", c0,
-                    base + [f"/modules/sph/wcsph/c0={c0}"], mach)
-        if row["outcome"] == "stable":  # accuracy: the wave against the shipped c0's
-            row["message"] = f"max wave amplitude {R.amplitude:.3g} m"
+        R.run("mach", "huangping.json", "WCSPH, c0 set", "c0 [m/s]", c0,
+              base + [f"/modules/sph/wcsph/c0={c0}"], mach)
 
 
 SWEEPS = {"acoustic": sweep_acoustic, "darcy": sweep_darcy, "dem": sweep_dem,

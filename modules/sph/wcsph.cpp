@@ -502,8 +502,9 @@ void WcSph<D>::load_state(const Json& s) {
   c_max_ = s.at("c_max").get<double>();
   mu_max_ = s.at("mu_max").get<double>();
   a_max_ = s.at("a_max").get<double>();
-  mach_max_ = s.at("mach_max").get<double>();
-  paired_max_ = s.at("paired_max").get<double>();
+  // Run diagnostics, absent from checkpoints written before they existed.
+  mach_max_ = s.value("mach_max", 0.0);
+  paired_max_ = s.value("paired_max", 0.0);
 }
 
 template class WcSph<2>;
