@@ -144,31 +144,79 @@ class NeighbourGrid {
   void for_each_neighbour(const V& xi, const Binned& b, const std::vector<V>& xj, double r_cut,
                           F&& f) const {
     const double rc2 = r_cut * r_cut;
-    const std::array<int, D> c = coords(xi);
-    const int x_lo = std::max(c[0] - 1, 0), x_hi = std::min(c[0] + 1, n_[0] - 1);
-    auto row = [&](std::array<int, D> cc) {
-      cc[0] = x_lo;
-      const Index begin = b.cell_start[linear(cc)];
-      cc[0] = x_hi;
-      const Index end = b.cell_start[linear(cc) + 1];
+    for_each_row(xi, b, [&](Index begin, Index end) {
       for (Index k = begin; k < end; ++k) {
         const Index j = b.sorted[k];
         const V dx = xi - xj[j];
         const double r2 = dx.squaredNorm();
         if (r2 < rc2) f(j, dx, r2);
       }
-    };
-    if constexpr (D == 2) {
-      for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
-        row({0, y});
-    } else {
-      for (int z = std::max(c[2] - 1, 0); z <= std::min(c[2] + 1, n_[2] - 1); ++z)
-        for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
-          row({0, y, z});
+    });
+  }
+
+  // Scratch for gather(): neighbour slots and squared distances.
+  struct Gathered {
+    std::vector<Index> j;
+    std::vector<double> r2;
+    std::size_t size = 0;
+  };
+
+  // Collects the particles for_each_neighbour would visit (same ones, same order), leaving out
+  // slot `self` (pass a value past the set's end to keep all), into g.j / g.r2 [0, g.size).
+  // The compaction has no branch on the distance: for_each_neighbour's test r^2 < r_cut^2 is
+  // taken for about a third of the candidates, in no predictable pattern, and its mispredictions
+  // cost as much as the candidates' arithmetic.
+  void gather(const V& xi, const Binned& b, const std::vector<V>& xj, double r_cut, Index self,
+              Gathered& g) const {
+    const double rc2 = r_cut * r_cut;
+    std::array<std::pair<Index, Index>, D == 2 ? 3 : 9> rows;
+    int nrows = 0;
+    std::size_t candidates = 0;
+    for_each_row(xi, b, [&](Index begin, Index end) {
+      rows[nrows++] = {begin, end};
+      candidates += end - begin;
+    });
+    if (g.j.size() < candidates) {
+      g.j.resize(candidates);
+      g.r2.resize(candidates);
     }
+    Index* gj = g.j.data();
+    double* gr = g.r2.data();
+    std::size_t n = 0;
+    for (int r = 0; r < nrows; ++r)
+      for (Index k = rows[r].first; k < rows[r].second; ++k) {
+        const Index j = b.sorted[k];
+        const double r2 = (xi - xj[j]).squaredNorm();
+        gj[n] = j;
+        gr[n] = r2;
+        n += static_cast<std::size_t>((r2 < rc2) & (j != self));
+      }
+    g.size = n;
   }
 
  private:
+  // Calls row(begin, end) for each range of b.sorted the 3^D cells around xi cover, in (cell, id)
+  // order: the cells along x of one stencil row are contiguous, so there are 3^(D-1) ranges.
+  template <class R>
+  void for_each_row(const V& xi, const Binned& b, R&& row) const {
+    const std::array<int, D> c = coords(xi);
+    const int x_lo = std::max(c[0] - 1, 0), x_hi = std::min(c[0] + 1, n_[0] - 1);
+    auto one = [&](std::array<int, D> cc) {
+      cc[0] = x_lo;
+      const Index begin = b.cell_start[linear(cc)];
+      cc[0] = x_hi;
+      row(begin, b.cell_start[linear(cc) + 1]);
+    };
+    if constexpr (D == 2) {
+      for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
+        one({0, y});
+    } else {
+      for (int z = std::max(c[2] - 1, 0); z <= std::min(c[2] + 1, n_[2] - 1); ++z)
+        for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
+          one({0, y, z});
+    }
+  }
+
   [[noreturn]] void report_outside(const std::vector<V>& x, const std::vector<Id>& id) const {
     Id worst = -1;
     std::size_t slot = 0;

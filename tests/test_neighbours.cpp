@@ -72,6 +72,58 @@ TEST(Neighbours, MatchesBruteForceWithLargerCells3D) {
   check_against_brute_force<3>(1.3);
 }
 
+// gather() collects exactly what for_each_neighbour visits, in the same order, less the query's
+// own slot; one scratch buffer serves queries with more and fewer candidates.
+template <int D>
+void check_gather_matches_visit() {
+  std::mt19937_64 rng(7 + D);
+  Vec<D> lo = Vec<D>::Zero(), hi = Vec<D>::Ones();
+  const std::size_t n = D == 2 ? 3000 : 6000;
+  auto x = random_points<D>(n, lo, hi, rng);
+  // A dense clump: its queries have many more candidates than the rest.
+  for (std::size_t k = 0; k < 200; ++k)
+    x[2 + k] = Vec<D>::Constant(0.5) + 1e-3 * static_cast<double>(k % 17) * Vec<D>::Ones();
+  std::vector<Id> id(n);
+  std::iota(id.begin(), id.end(), Id{0});
+  const double rc = 0.08;
+  NeighbourGrid<D> grid(lo, hi, rc);
+  typename NeighbourGrid<D>::Binned b;
+  grid.bin(x, id, b);
+  typename NeighbourGrid<D>::Gathered g;
+  std::size_t total = 0, most = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::vector<Index> js;
+    std::vector<double> r2s;
+    grid.for_each_neighbour(x[i], b, x, rc, [&](Index j, const Vec<D>&, double r2) {
+      if (j == i) return;
+      js.push_back(j);
+      r2s.push_back(r2);
+    });
+    grid.gather(x[i], b, x, rc, static_cast<Index>(i), g);
+    ASSERT_EQ(g.size, js.size()) << "query " << i;
+    for (std::size_t k = 0; k < g.size; ++k) {
+      ASSERT_EQ(g.j[k], js[k]);
+      ASSERT_EQ(g.r2[k], r2s[k]);  // bit for bit
+    }
+    total += g.size;
+    most = std::max(most, g.size);
+  }
+  EXPECT_GT(total, n);
+  EXPECT_GE(most, 199u);  // the clump was exercised
+  // With `self` past the end nothing is left out.
+  grid.gather(x[5], b, x, rc, static_cast<Index>(n), g);
+  std::size_t all = 0;
+  grid.for_each_neighbour(x[5], b, x, rc, [&](Index, const Vec<D>&, double) { ++all; });
+  EXPECT_EQ(g.size, all);
+}
+
+TEST(Neighbours, GatherMatchesVisit2D) {
+  check_gather_matches_visit<2>();
+}
+TEST(Neighbours, GatherMatchesVisit3D) {
+  check_gather_matches_visit<3>();
+}
+
 // The order in which neighbours are visited is fixed by (cell, id), whatever the memory order.
 template <int D>
 void check_order_independent_of_memory_order() {

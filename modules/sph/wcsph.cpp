@@ -221,7 +221,9 @@ void WcSph<D>::prepass(Scene<D>& sc) {
   const std::size_t n = fluid_->size();
   p_rho2_.resize(n);
   sound_.resize(n);
+  vol_.resize(n);
   auto& rho = fluid_->density();
+  const auto& m = fluid_->mass();
   auto& p = *pressure_;
   std::atomic<bool> bad{false};
   // With clipped pressure the density is kept at or above rho0: a particle that meets a wall or
@@ -239,6 +241,7 @@ void WcSph<D>::prepass(Scene<D>& sc) {
       p[i] = B_ * (tait_power(ratio, gamma_) - 1.0);  // Eq. 3
       if (clip_negative_) p[i] = std::max(p[i], 0.0);
       p_rho2_[i] = p[i] / (rho[i] * rho[i]);
+      vol_[i] = m[i] / rho[i];
       sound_[i] = gamma_ == 7.0 ? c0_ * ratio * ratio * ratio : c0_ * std::pow(ratio, cexp);
     }
   });
@@ -335,44 +338,42 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
       [&](const tbb::blocked_range<std::size_t>& r, Maxima local) {
         // The neighbours are gathered first and then summed in a plain loop: the accumulators
         // stay in registers (summed inside the grid's callback, they went through memory on
-        // every pair). Same pairs, same order, same sums.
-        std::vector<Index> nbr;
-        std::vector<double> nr2;
+        // every pair). Same pairs, same order.
+        typename NeighbourGrid<D>::Gathered nbr;
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
           const V xi = x[i], vi = v[i];
           const double rhoi = rho[i], pi = p_rho2_[i], ci = sound_[i];
-          nbr.clear();
-          nr2.clear();
-          sc.grid.for_each_neighbour(xi, cells, x, support, [&](Index j, const V&, double r2) {
-            if (j == i) return;
-            nbr.push_back(j);
-            nr2.push_back(r2);
-          });
+          sc.grid.gather(xi, cells, x, support, static_cast<Index>(i), nbr);
           V a = V::Zero();
           double dr = 0, mu_max = 0;
           bool close = false;
-          for (std::size_t k = 0; k < nbr.size(); ++k) {
-            const Index j = nbr[k];
-            const double r2 = nr2[k];
+          for (std::size_t k = 0; k < nbr.size; ++k) {
+            const Index j = nbr.j[k];
+            const double r2 = nbr.r2[k];
             const V dx = xi - x[j];
             close |= r2 < close2;
             const double F = kernel.F(std::sqrt(r2));  // grad_a W = F dx
             const V dv = vi - v[j];
             const double vr = dv.dot(dx);
             const double mj = m[j], rhoj = rho[j];
+            // One division per pair: q = 1 / ((r^2 + eta^2) (rho_i + rho_j)) gives both
+            // reciprocals the terms below need.
+            const double s = r2 + eta2, rs = rhoi + rhoj;
+            const double q = 1.0 / (s * rs);
+            const double inv_s = q * rs, inv_rs = q * s;
             dr += mj * vr * F;  // Eq. 2, continuity
-            double pij = pi + p_rho2_[j];
-            if (vr < 0) {  // Monaghan artificial viscosity, approaching pairs
-              const double mu = h * vr / (r2 + eta2);
-              mu_max = std::max(mu_max, -mu);
-              pij -= alpha * 0.5 * (ci + sound_[j]) * mu / (0.5 * (rhoi + rhoj));
-            }
-            a -= (mj * pij * F) * dx;                                         // Eq. 2, pressure
-            a += (mj * visc4 * F * r2 / ((rhoi + rhoj) * (r2 + eta2))) * dv;  // Morris laminar
+            // Monaghan artificial viscosity, approaching pairs only (mu = 0 otherwise): written
+            // without a branch, as vr changes sign from one neighbour to the next.
+            const double mu = h * std::min(vr, 0.0) * inv_s;
+            mu_max = std::max(mu_max, -mu);
+            // alpha (c_i + c_j) / 2 mu / ((rho_i + rho_j) / 2)
+            const double pij = pi + p_rho2_[j] - alpha * (ci + sound_[j]) * mu * inv_rs;
+            a -= (mj * pij * F) * dx;             // Eq. 2, pressure
+            a += (mj * visc4 * F * r2 * q) * dv;  // Morris laminar
             if (diffuse) {
               double psi = rhoi - rhoj;
               if (fourtakas) psi -= hydro * rho0_ * g.dot(dx);
-              dr += diff * (mj / rhoj) * psi * F * r2 / (r2 + eta2);
+              dr += diff * vol_[j] * psi * F * r2 * inv_s;
             }
           }
           if (walls_) {
