@@ -338,7 +338,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
       [&](const tbb::blocked_range<std::size_t>& r, Maxima local) {
         // The neighbours are gathered first and then summed in a plain loop: the accumulators
         // stay in registers (summed inside the grid's callback, they went through memory on
-        // every pair). Same pairs, same order.
+        // every pair). Same pairs, same order, same sums.
         typename NeighbourGrid<D>::Gathered nbr;
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
           const V xi = x[i], vi = v[i];
@@ -356,24 +356,19 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
             const V dv = vi - v[j];
             const double vr = dv.dot(dx);
             const double mj = m[j], rhoj = rho[j];
-            // One division per pair: q = 1 / ((r^2 + eta^2) (rho_i + rho_j)) gives both
-            // reciprocals the terms below need.
-            const double s = r2 + eta2, rs = rhoi + rhoj;
-            const double q = 1.0 / (s * rs);
-            const double inv_s = q * rs, inv_rs = q * s;
             dr += mj * vr * F;  // Eq. 2, continuity
-            // Monaghan artificial viscosity, approaching pairs only (mu = 0 otherwise): written
-            // without a branch, as vr changes sign from one neighbour to the next.
-            const double mu = h * std::min(vr, 0.0) * inv_s;
-            mu_max = std::max(mu_max, -mu);
-            // alpha (c_i + c_j) / 2 mu / ((rho_i + rho_j) / 2)
-            const double pij = pi + p_rho2_[j] - alpha * (ci + sound_[j]) * mu * inv_rs;
-            a -= (mj * pij * F) * dx;             // Eq. 2, pressure
-            a += (mj * visc4 * F * r2 * q) * dv;  // Morris laminar
+            double pij = pi + p_rho2_[j];
+            if (vr < 0) {  // Monaghan artificial viscosity, approaching pairs
+              const double mu = h * vr / (r2 + eta2);
+              mu_max = std::max(mu_max, -mu);
+              pij -= alpha * 0.5 * (ci + sound_[j]) * mu / (0.5 * (rhoi + rhoj));
+            }
+            a -= (mj * pij * F) * dx;                                         // Eq. 2, pressure
+            a += (mj * visc4 * F * r2 / ((rhoi + rhoj) * (r2 + eta2))) * dv;  // Morris laminar
             if (diffuse) {
               double psi = rhoi - rhoj;
               if (fourtakas) psi -= hydro * rho0_ * g.dot(dx);
-              dr += diff * vol_[j] * psi * F * r2 * inv_s;
+              dr += diff * vol_[j] * psi * F * r2 / (r2 + eta2);
             }
           }
           if (walls_) {
