@@ -141,7 +141,15 @@ def config(thickness=4.0, spacing=1.0, friction=0.38, end=48.0, far_slope=35.0, 
     }
 
 
+# The columns of docs/huangping_sensitivity.csv: one row per run, as the docs' table shows it.
+FIELDS = ["case", "kernel", "spacing_m", "thickness_m", "slope_deg", "friction", "simulated_to_s",
+          "status", "slide_entry_velocity_m_s", "A_max_wave_amplitude_m", "A_max_wave_height_m",
+          "B_max_wave_amplitude_m", "B_max_wave_height_m", "max_runup_m", "max_runup_time_s",
+          "wall_time_s", "threads"]
+
+
 def engine_run(args, name, sets):
+    """Runs one case; returns its row (FIELDS) and prints the engine's last error if it failed."""
     out = os.path.join(args.out, name)
     cmd = [args.engine, "--out", out, "--threads", str(args.threads)]
     cfg = os.path.join(args.out, name + ".json")
@@ -152,41 +160,44 @@ def engine_run(args, name, sets):
     t0 = time.time()
     res = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.time() - t0
-    row = dict(name=name, **sets, wall_time_s=round(wall, 1), exit=res.returncode)
+    row = dict(case=name, spacing_m=sets["spacing"], thickness_m=sets["thickness"],
+               friction=sets["friction"], wall_time_s=round(wall, 1), threads=args.threads,
+               slope_deg=round(math.degrees(geometry(sets["thickness"], 35.0)[1]), 1))
     try:
         with open(os.path.join(out, "summary.json")) as f:
             s = json.load(f)
-        for k in ("max_wave_amplitude_m", "max_wave_amplitude_x_m", "max_wave_height_m",
-                  "max_wave_height_x_m", "max_runup_m", "max_runup_time_s", "max_drawdown_m",
-                  "slide_entry_velocity_m_s", "slide_max_velocity_m_s"):
-            row[k] = s.get(k)
-        for a in ("A", "B"):
-            area = s.get("areas", {}).get(a, {})
-            row["%s_max_wave_amplitude_m" % a] = area.get("max_wave_amplitude_m")
-            row["%s_max_wave_height_m" % a] = area.get("max_wave_height_m")
-        row["steps"] = s.get("steps")
     except (OSError, ValueError):
-        row["error"] = res.stderr.strip().splitlines()[-1] if res.stderr.strip() else ""
+        s = {}
+    row["status"] = s.get("status", "failed (exit %d)" % res.returncode)
+    row["kernel"] = s.get("modules", {}).get("sph/wcsph", {}).get("kernel", "")
+    row["simulated_to_s"] = s.get("simulated_time", "")
+    for k in ("slide_entry_velocity_m_s", "max_runup_m", "max_runup_time_s"):
+        row[k] = s.get(k, "")
+    for a in ("A", "B"):
+        area = s.get("areas", {}).get(a, {})
+        for k in ("max_wave_amplitude_m", "max_wave_height_m"):
+            row["%s_%s" % (a, k)] = area.get(k, "")
+    if res.returncode != 0 and res.stderr.strip():
+        print(res.stderr.strip().splitlines()[-1], file=sys.stderr)
     print(json.dumps(row), flush=True)
     return row
 
 
 def run_case(args):
     """One run with the given settings; appends its row to --csv (a header first if new)."""
+    if os.path.exists(args.csv):
+        with open(args.csv, newline="") as f:
+            head = next(csv.reader(f), [])
+        if head != FIELDS:
+            sys.exit("%s: its columns are not this tool's (%s): give another --csv"
+                     % (args.csv, ",".join(FIELDS)))
     sets = dict(thickness=args.thickness, spacing=args.spacing, friction=args.friction,
                 end=args.end)
     name = args.name or "t%g_mu%g_dx%g" % (args.thickness, args.friction, args.spacing)
     row = engine_run(args, name, sets)
-    fields = ["name", "thickness", "spacing", "friction", "end", "slope_deg", "wall_time_s",
-              "exit", "steps", "max_wave_amplitude_m", "max_wave_amplitude_x_m",
-              "max_wave_height_m", "max_wave_height_x_m", "A_max_wave_amplitude_m",
-              "A_max_wave_height_m", "B_max_wave_amplitude_m", "B_max_wave_height_m",
-              "max_runup_m", "max_runup_time_s", "max_drawdown_m", "slide_entry_velocity_m_s",
-              "slide_max_velocity_m_s", "error"]
-    row["slope_deg"] = round(math.degrees(geometry(args.thickness, 35.0)[1]), 2)
     new = not os.path.exists(args.csv)
     with open(args.csv, "a", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
+        w = csv.DictWriter(f, fieldnames=FIELDS)
         if new:
             w.writeheader()
         w.writerow(row)
