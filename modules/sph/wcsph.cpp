@@ -333,6 +333,15 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   const double alpha = alpha_;
   const V g = g_;
 
+  // What the pair loop reads of a neighbour, packed into one record per particle: one cache line
+  // (2D) and one base register instead of seven arrays. Copies, so the sums are unchanged.
+  pack_.resize(n);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i)
+      pack_[i] = {x[i], v[i], m[i], rho[i], p_rho2_[i], sound_[i], vol_[i]};
+  });
+  const Neighbour* pk = pack_.data();
+
   const Maxima mx = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, n, 256), Maxima{},
       [&](const tbb::blocked_range<std::size_t>& r, Maxima local) {
@@ -348,27 +357,27 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
           double dr = 0, mu_max = 0;
           bool close = false;
           for (std::size_t k = 0; k < nbr.size; ++k) {
-            const Index j = nbr.j[k];
+            const Neighbour& q = pk[nbr.j[k]];
             const double r2 = nbr.r2[k];
-            const V dx = xi - x[j];
+            const V dx = xi - q.x;
             close |= r2 < close2;
             const double F = kernel.F(std::sqrt(r2));  // grad_a W = F dx
-            const V dv = vi - v[j];
+            const V dv = vi - q.v;
             const double vr = dv.dot(dx);
-            const double mj = m[j], rhoj = rho[j];
+            const double mj = q.m, rhoj = q.rho;
             dr += mj * vr * F;  // Eq. 2, continuity
-            double pij = pi + p_rho2_[j];
+            double pij = pi + q.p_rho2;
             if (vr < 0) {  // Monaghan artificial viscosity, approaching pairs
               const double mu = h * vr / (r2 + eta2);
               mu_max = std::max(mu_max, -mu);
-              pij -= alpha * 0.5 * (ci + sound_[j]) * mu / (0.5 * (rhoi + rhoj));
+              pij -= alpha * 0.5 * (ci + q.sound) * mu / (0.5 * (rhoi + rhoj));
             }
             a -= (mj * pij * F) * dx;                                         // Eq. 2, pressure
             a += (mj * visc4 * F * r2 / ((rhoi + rhoj) * (r2 + eta2))) * dv;  // Morris laminar
             if (diffuse) {
               double psi = rhoi - rhoj;
               if (fourtakas) psi -= hydro * rho0_ * g.dot(dx);
-              dr += diff * vol_[j] * psi * F * r2 / (r2 + eta2);
+              dr += diff * q.vol * psi * F * r2 / (r2 + eta2);
             }
           }
           if (walls_) {

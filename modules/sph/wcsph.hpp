@@ -107,6 +107,11 @@ class WcSph final : public Module<D> {
   // Per-step scratch (slot order of the current step).
   std::vector<double> p_rho2_, sound_, wall_p_rho2_, wall_mass_;
   std::vector<double> vol_;  // m / rho of each fluid particle, from the pre-pass
+  struct Neighbour {
+    V x, v;
+    double m, rho, p_rho2, sound, vol;
+  };
+  std::vector<Neighbour> pack_;
   // Limits from the last compute().
   double c_max_ = 0, mu_max_ = 0, a_max_ = 0;
   // Run maxima: flow speed over c0, fraction of paired particles.
