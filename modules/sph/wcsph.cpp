@@ -333,8 +333,8 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   const double alpha = alpha_;
   const V g = g_;
 
-  // What the pair loop reads of a neighbour, packed into one record per particle: one cache line
-  // (2D) and one base register instead of seven arrays. Copies, so the sums are unchanged.
+  // What the pair loop reads of a neighbour, packed into one record per particle (72 bytes in 2D,
+  // 88 in 3D) behind one base register, instead of seven arrays. Copies: the sums are unchanged.
   pack_.resize(n);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i)
