@@ -441,7 +441,9 @@ RunReport Simulation<D>::run() {
         while (static_cast<double>(st_.k_checkpoint) * sc.checkpoint_interval <= sc.time)
           ++st_.k_checkpoint;
       }
-      progress(seconds_since(wall0), false);
+      // The whole run's wall time, as the steps and the time are the whole run's (a resumed run
+      // showed its own seconds against all steps: rates 10^4 x too high, an ETA of seconds).
+      progress(st_.wall_before + seconds_since(wall0), false);
     }
   } catch (RunError& e) {
     e.step = first_evaluation_ ? 0 : sc.step + 1;  // step 0: the evaluation at t = 0
