@@ -219,11 +219,11 @@ std::vector<std::string> WcSph<D>::writes() const {
 template <int D>
 void WcSph<D>::prepass(Scene<D>& sc) {
   const std::size_t n = fluid_->size();
-  p_rho2_.resize(n);
-  sound_.resize(n);
-  vol_.resize(n);
+  pack_.resize(n);
   auto& rho = fluid_->density();
   const auto& m = fluid_->mass();
+  const auto& x = fluid_->position();
+  const auto& v = fluid_->velocity();
   auto& p = *pressure_;
   std::atomic<bool> bad{false};
   // With clipped pressure the density is kept at or above rho0: a particle that meets a wall or
@@ -240,9 +240,15 @@ void WcSph<D>::prepass(Scene<D>& sc) {
       if (!(ratio - 1.0 <= density_limit_)) bad.store(true, std::memory_order_relaxed);
       p[i] = B_ * (tait_power(ratio, gamma_) - 1.0);  // Eq. 3
       if (clip_negative_) p[i] = std::max(p[i], 0.0);
-      p_rho2_[i] = p[i] / (rho[i] * rho[i]);
-      vol_[i] = m[i] / rho[i];
-      sound_[i] = gamma_ == 7.0 ? c0_ * ratio * ratio * ratio : c0_ * std::pow(ratio, cexp);
+      // The record the pair loop reads (positions and velocities are final here: the pre-pass
+      // runs after the neighbour rebuild and its reorder).
+      pack_[i] = {x[i],
+                  v[i],
+                  m[i],
+                  rho[i],
+                  p[i] / (rho[i] * rho[i]),
+                  gamma_ == 7.0 ? c0_ * ratio * ratio * ratio : c0_ * std::pow(ratio, cexp),
+                  m[i] / rho[i]};
     }
   });
   if (bad) {
@@ -314,10 +320,7 @@ template <int D>
 template <class Kernel>
 void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   const std::size_t n = fluid_->size();
-  const auto& x = fluid_->position();
-  const auto& v = fluid_->velocity();
-  const auto& rho = fluid_->density();
-  const auto& m = fluid_->mass();
+  const auto& x = fluid_->position();  // the grid's positions, for the gather
   const auto& cells = sc.cells(*fluid_);
   auto& acc = *acc_;
   auto& drho = *drho_;
@@ -333,13 +336,6 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   const double alpha = alpha_;
   const V g = g_;
 
-  // What the pair loop reads of a neighbour, packed into one record per particle (72 bytes in 2D,
-  // 88 in 3D) behind one base register, instead of seven arrays. Copies: the sums are unchanged.
-  pack_.resize(n);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i)
-      pack_[i] = {x[i], v[i], m[i], rho[i], p_rho2_[i], sound_[i], vol_[i]};
-  });
   const Neighbour* pk = pack_.data();
 
   const Maxima mx = tbb::parallel_reduce(
@@ -350,8 +346,8 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
         // every pair). Same pairs, same order, same sums.
         typename NeighbourGrid<D>::Gathered nbr;
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
-          const V xi = x[i], vi = v[i];
-          const double rhoi = rho[i], pi = p_rho2_[i], ci = sound_[i];
+          const V xi = pk[i].x, vi = pk[i].v;
+          const double rhoi = pk[i].rho, pi = pk[i].p_rho2, ci = pk[i].sound;
           sc.grid.gather(xi, cells, x, support, static_cast<Index>(i), nbr);
           V a = V::Zero();
           double dr = 0, mu_max = 0;

@@ -105,8 +105,9 @@ class WcSph final : public Module<D> {
   std::vector<double>* pressure_ = nullptr;
   std::vector<double>* wall_pressure_ = nullptr;
   // Per-step scratch (slot order of the current step).
-  std::vector<double> p_rho2_, sound_, wall_p_rho2_, wall_mass_;
-  std::vector<double> vol_;  // m / rho of each fluid particle, from the pre-pass
+  std::vector<double> wall_p_rho2_, wall_mass_;
+  // What the pair loop reads of a fluid particle, one record per particle (72 bytes in 2D, 88 in
+  // 3D) behind one base register instead of seven arrays; written by the pre-pass.
   struct Neighbour {
     V x, v;
     double m, rho, p_rho2, sound, vol;
