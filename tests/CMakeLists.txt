@@ -59,6 +59,11 @@ add_test(NAME HellerHager.Estimates
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_heller_hager.py -v)
 set_tests_properties(HellerHager.Estimates PROPERTIES LABELS unit TIMEOUT 120)
 
+# tools/huangping.py's gauge-window maxima on a hand-made gauge file (Debian's python3).
+add_test(NAME HuangpingTool.WindowMaxima
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_huangping_window.py -v)
+set_tests_properties(HuangpingTool.WindowMaxima PROPERTIES LABELS unit TIMEOUT 60)
+
 # The sweep tools' measures and the thread-scaling tool on a tiny scene (Debian's python3).
 add_test(NAME SweepTools.Measures
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep_tools.py -v)

@@ -11,6 +11,8 @@ t = 3, 4, 5 m give alpha = 33.4, 47.2, 66.4 degrees (and exactly 600 particles a
                             [--far-slope 35] [--release 2] > configs/huangping.json
   tools/huangping.py run [--thickness 4] [--friction 0.38] [--spacing 1] [--end 48] [--name N]
                          [--out DIR] [--csv docs/huangping_sensitivity.csv]   one case, one row
+  tools/huangping.py window RUN_DIR [--x0 600 --x1 740 --until 42]   maxima of a window of
+                         the gauges (area B's incoming wave by default)
   tools/huangping.py plot RUN_DIR [--png docs/huangping_waves.png]
 
 Assumptions (also in the config's notes): both banks straight slopes (the slide side at alpha
@@ -203,6 +205,35 @@ def run_case(args):
         w.writerow(row)
 
 
+def window_maxima(run, x0, x1, until):
+    """Amplitude (highest elevation) and height (at one gauge, its highest elevation minus its
+    lowest, the engine's crest-to-trough range) over the gauges x0 <= x <= x1 and t <= until, from
+    RUN/wave_gauges.csv; returns dict(amplitude_m, time_s, x_m, height_m)."""
+    with open(os.path.join(run, "wave_gauges.csv")) as f:
+        rows = list(csv.reader(f))
+    head, data = rows[0], [r for r in rows[1:] if float(r[0]) <= until]
+    best = dict(amplitude_m=-math.inf, time_s=math.nan, x_m=math.nan, height_m=0.0)
+    for k, name in enumerate(head[1:], start=1):
+        x = float(name[len("eta_x"):-len("_m")])
+        if not x0 <= x <= x1:
+            continue
+        series = [(float(r[0]), float(r[k])) for r in data if r[k] != ""]
+        if not series:
+            continue
+        c = max(range(len(series)), key=lambda i: series[i][1])
+        t, crest = series[c]
+        if crest > best["amplitude_m"]:
+            best.update(amplitude_m=crest, time_s=t, x_m=x)
+        best["height_m"] = max(best["height_m"], crest - min(e for _, e in series))
+    return best
+
+
+def window(args):
+    w = window_maxima(args.run, args.x0, args.x1, args.until)
+    print("gauges %g-%g m, t <= %g s: amplitude %.2f m (x = %g m, t = %.2f s), height %.2f m"
+          % (args.x0, args.x1, args.until, w["amplitude_m"], w["x_m"], w["time_s"], w["height_m"]))
+
+
 def plot(args):
     import matplotlib
     matplotlib.use("Agg")
@@ -266,6 +297,11 @@ def main():
     s.add_argument("--csv", default=os.path.join(ROOT, "docs", "huangping_sensitivity.csv"))
     s.add_argument("--engine", default=os.path.join(ROOT, "build", "apps", "upm-engine"))
     s.add_argument("--threads", type=int, default=os.cpu_count())
+    w = sub.add_parser("window")
+    w.add_argument("run")
+    w.add_argument("--x0", type=float, default=600.0)
+    w.add_argument("--x1", type=float, default=740.0)
+    w.add_argument("--until", type=float, default=42.0)
     g = sub.add_parser("plot")
     g.add_argument("run")
     g.add_argument("--png", default=os.path.join(ROOT, "docs", "huangping_waves.png"))
@@ -276,6 +312,8 @@ def main():
         sys.stdout.write("\n")
     elif a.cmd == "run":
         run_case(a)
+    elif a.cmd == "window":
+        window(a)
     else:
         plot(a)
 
