@@ -78,12 +78,7 @@ class NeighbourGrid {
     mask.resize(ncells_, 0);
     for (std::size_t k = 0; k < ncells_; ++k) {
       if (b.cell_start[k + 1] == b.cell_start[k]) continue;
-      std::array<int, D> c;
-      std::size_t rest = k;
-      for (int d = 0; d < D; ++d) {
-        c[d] = static_cast<int>(rest % static_cast<std::size_t>(n_[d]));
-        rest /= static_cast<std::size_t>(n_[d]);
-      }
+      const std::array<int, D> c = unlinear(k);
       std::array<int, D> lo, hi;
       for (int d = 0; d < D; ++d)
         lo[d] = std::max(c[d] - 1, 0), hi[d] = std::min(c[d] + 1, n_[d] - 1);
@@ -154,28 +149,61 @@ class NeighbourGrid {
     });
   }
 
-  // Scratch for gather(): neighbour slots and squared distances.
+  // Half stencil, for loops that take each pair once. A particle's rank is its position in
+  // b.sorted, i.e. in (cell, id) order. forward_rows() gives the ranges of ranks of the particles
+  // after rank k in its stencil: the rest of its own cell, the cell after it along x, and the cells
+  // of the following row (2D) or of the following row and plane (3D), which are exactly the
+  // neighbouring cells of higher cell index. Each pair of particles in neighbouring cells is
+  // therefore in the half stencil of the lower-ranked one, and only there. Returns the number of
+  // ranges (at most 2 in 2D, 5 in 3D); they are in increasing rank order.
+  using Ranges = std::array<std::pair<Index, Index>, D == 2 ? 2 : 5>;
+  int forward_rows(Index k, const Binned& b, Ranges& rows) const {
+    const std::array<int, D> c = unlinear(b.cell[b.sorted[k]]);
+    const int x_lo = std::max(c[0] - 1, 0), x_hi = std::min(c[0] + 1, n_[0] - 1);
+    int nr = 0;
+    std::array<int, D> cc = c;
+    cc[0] = x_hi;
+    rows[nr++] = {k + 1, b.cell_start[linear(cc) + 1]};
+    auto row = [&](std::array<int, D> r) {
+      r[0] = x_lo;
+      const Index begin = b.cell_start[linear(r)];
+      r[0] = x_hi;
+      rows[nr++] = {begin, b.cell_start[linear(r) + 1]};
+    };
+    if (c[1] + 1 < n_[1]) {
+      cc = c;
+      cc[1] = c[1] + 1;
+      row(cc);
+    }
+    if constexpr (D == 3) {
+      if (c[2] + 1 < n_[2])
+        for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
+          row({0, y, c[2] + 1});
+    }
+    return nr;
+  }
+
+  // Scratch for gather_forward(): neighbour ranks and squared distances.
   struct Gathered {
     std::vector<Index> j;
     std::vector<double> r2;
     std::size_t size = 0;
   };
 
-  // Collects the particles for_each_neighbour would visit (same ones, same order), leaving out
-  // slot `self` (pass a value past the set's end to keep all), into g.j / g.r2 [0, g.size).
-  // The compaction has no branch on the distance: for_each_neighbour's test r^2 < r_cut^2 is
-  // taken for about a third of the candidates, in no predictable pattern, and its mispredictions
-  // cost as much as the candidates' arithmetic.
-  void gather(const V& xi, const Binned& b, const std::vector<V>& xj, double r_cut, Index self,
-              Gathered& g) const {
+  // Collects the particles of rank k's half stencil closer than r_cut to xk (rank k's position),
+  // in rank order, into g.j (ranks) / g.r2 [0, g.size); pos(rank) gives a particle's position.
+  // The compaction has no branch on the distance: the test r^2 < r_cut^2 is taken for about a
+  // third of the candidates, in no predictable pattern, and its mispredictions cost as much as
+  // the candidates' arithmetic. Every candidate is written and the count advances by the test.
+  template <class Pos>
+  void gather_forward(Index k, const V& xk, const Binned& b, Pos&& pos, double r_cut,
+                      Gathered& g) const {
     const double rc2 = r_cut * r_cut;
-    std::array<std::pair<Index, Index>, D == 2 ? 3 : 9> rows;
-    int nrows = 0;
+    Ranges rows;
+    const int nrows = forward_rows(k, b, rows);
     std::size_t candidates = 0;
-    for_each_row(xi, b, [&](Index begin, Index end) {
-      rows[nrows++] = {begin, end};
-      candidates += end - begin;
-    });
+    for (int r = 0; r < nrows; ++r)
+      candidates += rows[r].second - rows[r].first;
     if (g.j.size() < candidates) {
       g.j.resize(candidates);
       g.r2.resize(candidates);
@@ -184,14 +212,30 @@ class NeighbourGrid {
     double* gr = g.r2.data();
     std::size_t n = 0;
     for (int r = 0; r < nrows; ++r)
-      for (Index k = rows[r].first; k < rows[r].second; ++k) {
-        const Index j = b.sorted[k];
-        const double r2 = (xi - xj[j]).squaredNorm();
+      for (Index j = rows[r].first; j < rows[r].second; ++j) {
+        const double r2 = (xk - pos(j)).squaredNorm();
         gj[n] = j;
         gr[n] = r2;
-        n += static_cast<std::size_t>((r2 < rc2) & (j != self));
+        n += static_cast<std::size_t>(r2 < rc2);
       }
     g.size = n;
+  }
+
+  // One past the highest rank that forward_rows() can return for a particle in cell `cell`.
+  Index forward_end(std::size_t cell, const Binned& b) const {
+    std::array<int, D> c = unlinear(cell);
+    for (int d = 0; d < D; ++d)
+      c[d] = std::min(c[d] + 1, n_[d] - 1);
+    return b.cell_start[linear(c) + 1];
+  }
+
+  std::array<int, D> unlinear(std::size_t k) const {
+    std::array<int, D> c;
+    for (int d = 0; d < D; ++d) {
+      c[d] = static_cast<int>(k % static_cast<std::size_t>(n_[d]));
+      k /= static_cast<std::size_t>(n_[d]);
+    }
+    return c;
   }
 
  private:

@@ -72,10 +72,11 @@ TEST(Neighbours, MatchesBruteForceWithLargerCells3D) {
   check_against_brute_force<3>(1.3);
 }
 
-// gather() collects exactly what for_each_neighbour visits, in the same order, less the query's
-// own slot; one scratch buffer serves queries with more and fewer candidates.
+// The half stencil: gather_forward() over every rank finds each pair of particles closer than
+// r_cut exactly once (against brute force), in increasing rank order, never beyond forward_end();
+// one scratch buffer serves queries with more and fewer candidates.
 template <int D>
-void check_gather_matches_visit() {
+void check_forward_pairs(double cell_factor) {
   std::mt19937_64 rng(7 + D);
   Vec<D> lo = Vec<D>::Zero(), hi = Vec<D>::Ones();
   const std::size_t n = D == 2 ? 3000 : 6000;
@@ -86,42 +87,45 @@ void check_gather_matches_visit() {
   std::vector<Id> id(n);
   std::iota(id.begin(), id.end(), Id{0});
   const double rc = 0.08;
-  NeighbourGrid<D> grid(lo, hi, rc);
+  NeighbourGrid<D> grid(lo, hi, rc * cell_factor);
   typename NeighbourGrid<D>::Binned b;
   grid.bin(x, id, b);
+  auto pos = [&](Index rank) -> const Vec<D>& { return x[b.sorted[rank]]; };
   typename NeighbourGrid<D>::Gathered g;
-  std::size_t total = 0, most = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    std::vector<Index> js;
-    std::vector<double> r2s;
-    grid.for_each_neighbour(x[i], b, x, rc, [&](Index j, const Vec<D>&, double r2) {
-      if (j == i) return;
-      js.push_back(j);
-      r2s.push_back(r2);
-    });
-    grid.gather(x[i], b, x, rc, static_cast<Index>(i), g);
-    ASSERT_EQ(g.size, js.size()) << "query " << i;
-    for (std::size_t k = 0; k < g.size; ++k) {
-      ASSERT_EQ(g.j[k], js[k]);
-      ASSERT_EQ(g.r2[k], r2s[k]);  // bit for bit
+  std::vector<std::pair<Index, Index>> found, expected;
+  std::size_t most = 0;
+  for (Index k = 0; k < n; ++k) {
+    grid.gather_forward(k, pos(k), b, pos, rc, g);
+    const Index end = grid.forward_end(b.cell[b.sorted[k]], b);
+    for (std::size_t q = 0; q < g.size; ++q) {
+      ASSERT_GT(g.j[q], k);
+      ASSERT_LT(g.j[q], end);
+      if (q) {
+        ASSERT_GT(g.j[q], g.j[q - 1]);
+      }
+      ASSERT_EQ(g.r2[q], (pos(k) - pos(g.j[q])).squaredNorm());  // bit for bit
+      const Index a = b.sorted[k], c = b.sorted[g.j[q]];
+      found.emplace_back(std::min(a, c), std::max(a, c));
     }
-    total += g.size;
     most = std::max(most, g.size);
   }
-  EXPECT_GT(total, n);
-  EXPECT_GE(most, 199u);  // the clump was exercised
-  // With `self` past the end nothing is left out.
-  grid.gather(x[5], b, x, rc, static_cast<Index>(n), g);
-  std::size_t all = 0;
-  grid.for_each_neighbour(x[5], b, x, rc, [&](Index, const Vec<D>&, double) { ++all; });
-  EXPECT_EQ(g.size, all);
+  for (Index i = 0; i < n; ++i)
+    for (Index j = i + 1; j < n; ++j)
+      if ((x[i] - x[j]).squaredNorm() < rc * rc) expected.emplace_back(i, j);
+  std::sort(found.begin(), found.end());
+  ASSERT_EQ(found, expected);  // each pair once: no duplicates, none missing
+  EXPECT_GT(found.size(), n);
+  EXPECT_GE(most, 100u);  // the clump was exercised
 }
 
-TEST(Neighbours, GatherMatchesVisit2D) {
-  check_gather_matches_visit<2>();
+TEST(Neighbours, HalfStencilFindsEachPairOnce2D) {
+  check_forward_pairs<2>(1.0);
 }
-TEST(Neighbours, GatherMatchesVisit3D) {
-  check_gather_matches_visit<3>();
+TEST(Neighbours, HalfStencilFindsEachPairOnce3D) {
+  check_forward_pairs<3>(1.0);
+}
+TEST(Neighbours, HalfStencilFindsEachPairOnceWithLargerCells3D) {
+  check_forward_pairs<3>(1.4);
 }
 
 // The order in which neighbours are visited is fixed by (cell, id), whatever the memory order.

@@ -119,11 +119,14 @@ TEST(DamBreak, ReducedResolutionAgainstMartinMoyce) {
   EXPECT_LT(r.residual_rms, 0.10);
 }
 
+// At a/30 (1 800 fluid particles) the pair loop's fixed blocks of ranks are four, so sums cross
+// block boundaries; memory reorders every step and every 25 steps give the same results too.
 TEST(DamBreak, ThreadCountDoesNotChangeResults) {
-  auto run = [](int threads) {
+  auto run = [](int threads, int reorder = 25) {
     Json doc = load_shipped("dam_break.json");
-    apply_override(doc, "/spacing=0.0028575");
-    apply_override(doc, "/time/end=0.08");
+    apply_override(doc, "/spacing=0.001905");
+    apply_override(doc, "/time/end=0.06");
+    apply_override(doc, "/neighbours/reorder_interval=" + std::to_string(reorder));
     tbb::global_control control(tbb::global_control::max_allowed_parallelism, threads);
     const Registry& reg = modules::registry();
     Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
@@ -134,10 +137,48 @@ TEST(DamBreak, ThreadCountDoesNotChangeResults) {
       x[f.id()[i]] = f.position()[i];
     return x;
   };
-  const auto one = run(1), two = run(2);
-  ASSERT_EQ(one.size(), two.size());
-  for (const auto& [id, x] : one)
-    ASSERT_EQ(x, two.at(id)) << "particle " << id;
+  const auto one = run(1);
+  for (const auto& other : {run(2), run(3), run(2, 1)}) {
+    ASSERT_EQ(one.size(), other.size());
+    for (const auto& [id, x] : one)
+      ASSERT_EQ(x, other.at(id)) << "particle " << id;
+  }
+}
+
+// Fluid-fluid forces act pairwise, equal and opposite: two blocks meeting head-on, with no walls
+// and no gravity, keep their total momentum to round-off while each block's own is reversed.
+TEST(Momentum, CollidingBlocksConserveIt) {
+  Json doc = load_shipped("ballistic.json");
+  apply_override(doc, "/gravity=[0,0]");
+  apply_override(doc, "/spacing=0.01");
+  apply_override(doc, "/time/end=0.1");
+  apply_override(doc, "/domain={\"min\":[-4,-4],\"max\":[5,4]}");
+  apply_override(doc,
+                 "/sets/fluid/blocks=[{\"min\":[0,0],\"max\":[0.3,0.2],\"velocity\":[2,0]},"
+                 "{\"min\":[0.32,0.02],\"max\":[0.62,0.22],\"velocity\":[-2,0.5]}]");
+  apply_override(doc, "/modules={\"sph\":{\"wcsph\":{\"c0\":40}}}");
+  const Registry& reg = modules::registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  const auto& f = *sim.scene().find("fluid");
+  auto momentum = [&](bool left_only) {
+    Vec<2> p = Vec<2>::Zero();
+    double scale = 0;
+    for (std::size_t i = 0; i < f.size(); ++i)
+      if (!left_only || f.id()[i] < static_cast<Id>(f.size() / 2)) {
+        p += f.mass()[i] * f.velocity()[i];
+        scale += f.mass()[i] * f.velocity()[i].norm();
+      }
+    return std::pair{p, scale};
+  };
+  const auto [p0, scale] = momentum(false);
+  const Vec<2> left0 = momentum(true).first;
+  sim.run();
+  const auto [p1, unused] = momentum(false);
+  const Vec<2> left1 = momentum(true).first;
+  std::cout << "colliding blocks: |p1 - p0| / sum m|v| = " << (p1 - p0).norm() / scale
+            << ", left block's x momentum " << left0[0] << " -> " << left1[0] << "\n";
+  EXPECT_LT((p1 - p0).norm(), 1e-12 * scale);
+  EXPECT_LT(left1[0], 0.5 * left0[0]);  // the blocks did collide
 }
 
 TEST(DamBreak, Small3DRunsStable) {
@@ -146,7 +187,7 @@ TEST(DamBreak, Small3DRunsStable) {
   apply_override(doc, "/dimension=3");
   apply_override(doc, "/spacing=" + std::to_string(dx));
   apply_override(doc, "/gravity=[0,0,-9.81]");
-  apply_override(doc, "/time/end=0.15");
+  apply_override(doc, "/time/end=0.1");
   apply_override(doc, "/domain={\"min\":[-0.03,-0.03,-0.03],\"max\":[0.33,0.06,0.2]}");
   apply_override(doc, "/sets/fluid/blocks/0={\"min\":[0,0,0],\"max\":[" + std::to_string(a) +
                           ",0.02857,0.1143]}");

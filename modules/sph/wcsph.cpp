@@ -231,8 +231,10 @@ void WcSph<D>::prepass(Scene<D>& sc) {
   // expanded state (which lets droplets sink into walls).
   const double floor = clip_negative_ ? rho0_ : rho0_ * (1.0 - density_limit_);
   const double cexp = 0.5 * (gamma_ - 1.0);
+  const auto& sorted = sc.cells(*fluid_).sorted;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+    for (std::size_t k = r.begin(); k != r.end(); ++k) {
+      const std::size_t i = sorted[k];
       // Expansion (splashes, flow leaving a convex corner) is floored; compression beyond the
       // limit, or a non-finite density, is an instability and stops the run.
       if (rho[i] < floor) rho[i] = floor;
@@ -240,9 +242,9 @@ void WcSph<D>::prepass(Scene<D>& sc) {
       if (!(ratio - 1.0 <= density_limit_)) bad.store(true, std::memory_order_relaxed);
       p[i] = B_ * (tait_power(ratio, gamma_) - 1.0);  // Eq. 3
       if (clip_negative_) p[i] = std::max(p[i], 0.0);
-      // The record the pair loop reads (positions and velocities are final here: the pre-pass
-      // runs after the neighbour rebuild and its reorder).
-      pack_[i] = {x[i],
+      // The record the pair loop reads, at the particle's rank (positions and velocities are
+      // final here: the pre-pass runs after the neighbour rebuild and its reorder).
+      pack_[k] = {x[i],
                   v[i],
                   m[i],
                   rho[i],
@@ -320,7 +322,6 @@ template <int D>
 template <class Kernel>
 void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   const std::size_t n = fluid_->size();
-  const auto& x = fluid_->position();  // the grid's positions, for the gather
   const auto& cells = sc.cells(*fluid_);
   auto& acc = *acc_;
   auto& drho = *drho_;
@@ -335,75 +336,142 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   const double close2 = 0.25 * dx_ * dx_;
   const double alpha = alpha_;
   const V g = g_;
-
   const Neighbour* pk = pack_.data();
 
-  const Maxima mx = tbb::parallel_reduce(
-      tbb::blocked_range<std::size_t>(0, n, 256), Maxima{},
-      [&](const tbb::blocked_range<std::size_t>& r, Maxima local) {
-        // The neighbours are gathered first and then summed in a plain loop: the accumulators
-        // stay in registers (summed inside the grid's callback, they went through memory on
-        // every pair). Same pairs, same order, same sums.
+  // Blocks of kBlock ranks (a constant: the blocks, and with them every sum, do not depend on the
+  // thread count). A block's buffer covers its ranks and those its half stencils reach beyond it.
+  constexpr std::size_t kBlock = 512;
+  const std::size_t nb = (n + kBlock - 1) / kBlock;
+  reach_.resize(nb);
+  offset_.resize(nb + 1);
+  reach_max_.resize(nb);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 16), [&](const auto& r) {
+    for (std::size_t b = r.begin(); b != r.end(); ++b) {
+      const std::size_t s = b * kBlock, e = std::min(n, s + kBlock);
+      std::size_t reach = e;
+      for (std::size_t c = cells.cell[cells.sorted[s]]; c <= cells.cell[cells.sorted[e - 1]]; ++c)
+        reach = std::max<std::size_t>(reach, sc.grid.forward_end(c, cells));
+      reach_[b] = reach;
+    }
+  });
+  offset_[0] = 0;
+  for (std::size_t b = 0; b < nb; ++b) {
+    offset_[b + 1] = offset_[b] + (reach_[b] - b * kBlock);
+    reach_max_[b] = std::max(reach_[b], b ? reach_max_[b - 1] : 0);
+  }
+  sums_.resize(offset_[nb]);
+
+  // Pass 1: each pair once, in rank order inside each block.
+  const double mu_all = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, nb, 1), 0.0,
+      [&](const tbb::blocked_range<std::size_t>& r, double mu_max) {
         typename NeighbourGrid<D>::Gathered nbr;
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-          const V xi = pk[i].x, vi = pk[i].v;
-          const double rhoi = pk[i].rho, pi = pk[i].p_rho2, ci = pk[i].sound;
-          sc.grid.gather(xi, cells, x, support, static_cast<Index>(i), nbr);
-          V a = V::Zero();
-          double dr = 0, mu_max = 0;
-          bool close = false;
-          for (std::size_t k = 0; k < nbr.size; ++k) {
-            const Neighbour& q = pk[nbr.j[k]];
-            const double r2 = nbr.r2[k];
-            const V dx = xi - q.x;
-            close |= r2 < close2;
-            const double F = kernel.F(std::sqrt(r2));  // grad_a W = F dx
-            const V dv = vi - q.v;
-            const double vr = dv.dot(dx);
-            const double mj = q.m, rhoj = q.rho;
-            dr += mj * vr * F;  // Eq. 2, continuity
-            double pij = pi + q.p_rho2;
-            if (vr < 0) {  // Monaghan artificial viscosity, approaching pairs
-              const double mu = h * vr / (r2 + eta2);
-              mu_max = std::max(mu_max, -mu);
-              pij -= alpha * 0.5 * (ci + q.sound) * mu / (0.5 * (rhoi + rhoj));
+        for (std::size_t b = r.begin(); b != r.end(); ++b) {
+          const std::size_t s = b * kBlock, e = std::min(n, s + kBlock);
+          Sum* sum = sums_.data() + offset_[b];  // sum[j - s]: rank j
+          std::fill(sum, sum + (reach_[b] - s), Sum{V::Zero(), 0.0, 0});
+          for (std::size_t i = s; i < e; ++i) {
+            const V xi = pk[i].x, vi = pk[i].v;
+            const double mi = pk[i].m, rhoi = pk[i].rho, pi = pk[i].p_rho2, ci = pk[i].sound;
+            const double voli = pk[i].vol;
+            sc.grid.gather_forward(
+                static_cast<Index>(i), xi, cells, [pk](Index j) -> const V& { return pk[j].x; },
+                support, nbr);
+            V a = V::Zero();
+            double dr = 0;
+            std::uint32_t close = 0;
+            for (std::size_t k = 0; k < nbr.size; ++k) {
+              const Index j = nbr.j[k];
+              const Neighbour& q = pk[j];
+              const double r2 = nbr.r2[k];
+              const V dx = xi - q.x;
+              const std::uint32_t cl = r2 < close2;
+              const double F = kernel.F(std::sqrt(r2));  // grad_a W = F dx = -grad_b W
+              const V dv = vi - q.v;
+              const double vr = dv.dot(dx);
+              const double rhoj = q.rho;
+              double pij = pi + q.p_rho2;
+              if (vr < 0) {  // Monaghan artificial viscosity, approaching pairs
+                const double mu = h * vr / (r2 + eta2);
+                mu_max = std::max(mu_max, -mu);
+                pij -= alpha * 0.5 * (ci + q.sound) * mu / (0.5 * (rhoi + rhoj));
+              }
+              // Per unit mass of the partner: pressure (Eq. 2) and Morris laminar viscosity;
+              // a_i gets m_j w, a_j gets -m_i w (Newton's third law).
+              const V w = (-pij * F) * dx + (visc4 * F * r2 / ((rhoi + rhoj) * (r2 + eta2))) * dv;
+              double dri = q.m * vr * F, drj = mi * vr * F;  // Eq. 2, continuity
+              if (diffuse) {
+                double psi = rhoi - rhoj;  // psi_ba = -psi_ab
+                if (fourtakas) psi -= hydro * rho0_ * g.dot(dx);
+                const double t = diff * psi * F * r2 / (r2 + eta2);
+                dri += q.vol * t;
+                drj -= voli * t;
+              }
+              a += q.m * w;
+              dr += dri;
+              close |= cl;
+              Sum& sj = sum[j - s];
+              sj.a -= mi * w;
+              sj.dr += drj;
+              sj.close |= cl;
             }
-            a -= (mj * pij * F) * dx;                                         // Eq. 2, pressure
-            a += (mj * visc4 * F * r2 / ((rhoi + rhoj) * (r2 + eta2))) * dv;  // Morris laminar
-            if (diffuse) {
-              double psi = rhoi - rhoj;
-              if (fourtakas) psi -= hydro * rho0_ * g.dot(dx);
-              dr += diff * q.vol * psi * F * r2 / (r2 + eta2);
+            if (walls_) {
+              const auto& xw = walls_->position();
+              const auto& wcells = sc.cells(*walls_);
+              const auto& wrho = walls_->density();
+              sc.grid.for_each_neighbour(
+                  xi, wcells, xw, support, [&](Index wl, const V& dx, double r2) {
+                    const double F = kernel.F(std::sqrt(r2));
+                    const double vr = vi.dot(dx);  // wall velocity 0
+                    const double mw = wall_mass_[wl], rhow = wrho[wl];
+                    dr += mw * vr * F;
+                    double pij = std::max(pi, 0.0) + wall_p_rho2_[wl];  // no suction at walls
+                    if (vr < 0) {
+                      const double mu = h * vr / (r2 + eta2);
+                      mu_max = std::max(mu_max, -mu);
+                      pij -= alpha * 0.5 * (ci + c0_) * mu / (0.5 * (rhoi + rhow));
+                    }
+                    a -= (mw * pij * F) * dx;
+                    a += (mw * visc4 * F * r2 / ((rhoi + rhow) * (r2 + eta2))) * vi;
+                  });
             }
+            sum[i - s].a += a;
+            sum[i - s].dr += dr;
+            sum[i - s].close |= close;
           }
-          if (walls_) {
-            const auto& xw = walls_->position();
-            const auto& wcells = sc.cells(*walls_);
-            const auto& wrho = walls_->density();
-            sc.grid.for_each_neighbour(
-                xi, wcells, xw, support, [&](Index w, const V& dx, double r2) {
-                  const double F = kernel.F(std::sqrt(r2));
-                  const double vr = vi.dot(dx);  // wall velocity 0
-                  const double mw = wall_mass_[w], rhow = wrho[w];
-                  dr += mw * vr * F;
-                  double pij = std::max(pi, 0.0) + wall_p_rho2_[w];  // no suction at walls
-                  if (vr < 0) {
-                    const double mu = h * vr / (r2 + eta2);
-                    mu_max = std::max(mu_max, -mu);
-                    pij -= alpha * 0.5 * (ci + c0_) * mu / (0.5 * (rhoi + rhow));
-                  }
-                  a -= (mw * pij * F) * dx;
-                  a += (mw * visc4 * F * r2 / ((rhoi + rhow) * (r2 + eta2))) * vi;
-                });
+        }
+        return mu_max;
+      },
+      [](double a, double b) { return std::max(a, b); });
+
+  // Pass 2: each particle's block sum plus the earlier blocks' overlaps, in block order.
+  const auto& sorted = cells.sorted;
+  Maxima mx = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, nb, 1), Maxima{},
+      [&](const tbb::blocked_range<std::size_t>& r, Maxima local) {
+        for (std::size_t b = r.begin(); b != r.end(); ++b) {
+          const std::size_t s = b * kBlock, e = std::min(n, s + kBlock);
+          std::size_t first = b;  // the earliest block whose buffer reaches into this one
+          while (first > 0 && reach_max_[first - 1] > s)
+            --first;
+          for (std::size_t i = s; i < e; ++i) {
+            Sum t = sums_[offset_[b] + (i - s)];
+            for (std::size_t o = first; o < b; ++o)
+              if (reach_[o] > i) {
+                const Sum& u = sums_[offset_[o] + (i - o * kBlock)];
+                t.a += u.a;
+                t.dr += u.dr;
+                t.close |= u.close;
+              }
+            const std::size_t slot = sorted[i];
+            acc[slot] = t.a;
+            drho[slot] = t.dr;
+            local.c = std::max(local.c, pk[i].sound);
+            local.a = std::max(local.a, (t.a + g).norm());
+            local.v = std::max(local.v, pk[i].v.norm());
+            local.paired += t.close;
+            if (!std::isfinite(t.dr) || !t.a.allFinite()) local.a = INFINITY;
           }
-          acc[i] = a;
-          drho[i] = dr;
-          local.c = std::max(local.c, ci);
-          local.mu = std::max(local.mu, mu_max);
-          local.a = std::max(local.a, (a + g).norm());
-          local.v = std::max(local.v, vi.norm());
-          local.paired += close;
-          if (!std::isfinite(dr) || !a.allFinite()) local.a = INFINITY;
         }
         return local;
       },
@@ -411,6 +479,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
         a.join(b);
         return a;
       });
+  mx.mu = mu_all;
   c_max_ = mx.c;
   mu_max_ = mx.mu;
   a_max_ = mx.a;

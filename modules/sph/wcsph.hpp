@@ -45,6 +45,7 @@
 //   floor, pre-pass), sph_acceleration, drho; walls pressure and density.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -107,12 +108,25 @@ class WcSph final : public Module<D> {
   // Per-step scratch (slot order of the current step).
   std::vector<double> wall_p_rho2_, wall_mass_;
   // What the pair loop reads of a fluid particle, one record per particle (72 bytes in 2D, 88 in
-  // 3D) behind one base register instead of seven arrays; written by the pre-pass.
+  // 3D) behind one base register instead of seven arrays; written by the pre-pass in rank order
+  // (the neighbour grid's (cell, id) order), so neighbours are near in memory between reorders.
   struct Neighbour {
     V x, v;
     double m, rho, p_rho2, sound, vol;
   };
   std::vector<Neighbour> pack_;
+  // The pair loop takes each pair once and adds its reaction to the other particle. The ranks are
+  // cut into blocks of fixed length (not by thread), each summing into its own buffer over its
+  // ranks and the ranks after them that its half stencils reach; each particle's sum is then its
+  // block's buffer plus the earlier blocks' overlaps, in block order: the same sums in the same
+  // order on any number of threads.
+  struct Sum {
+    V a;
+    double dr;
+    std::uint32_t close;
+  };
+  std::vector<Sum> sums_;
+  std::vector<std::size_t> reach_, offset_, reach_max_;  // per block
   // Limits from the last compute().
   double c_max_ = 0, mu_max_ = 0, a_max_ = 0;
   // Run maxima: flow speed over c0, fraction of paired particles.
