@@ -161,24 +161,17 @@ class NeighbourGrid {
     const std::array<int, D> c = unlinear(b.cell[b.sorted[k]]);
     const int x_lo = std::max(c[0] - 1, 0), x_hi = std::min(c[0] + 1, n_[0] - 1);
     int nr = 0;
-    std::array<int, D> cc = c;
-    cc[0] = x_hi;
-    rows[nr++] = {k + 1, b.cell_start[linear(cc) + 1]};
-    auto row = [&](std::array<int, D> r) {
-      r[0] = x_lo;
-      const Index begin = b.cell_start[linear(r)];
-      r[0] = x_hi;
-      rows[nr++] = {begin, b.cell_start[linear(r) + 1]};
-    };
+    // Own row: from k's successor to the end of the cell after it along x.
+    rows[nr++] = {k + 1, row_range(c, c[0], x_hi, b).second};
     if (c[1] + 1 < n_[1]) {
-      cc = c;
-      cc[1] = c[1] + 1;
-      row(cc);
+      std::array<int, D> next = c;
+      next[1] = c[1] + 1;
+      rows[nr++] = row_range(next, x_lo, x_hi, b);
     }
     if constexpr (D == 3) {
       if (c[2] + 1 < n_[2])
         for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
-          row({0, y, c[2] + 1});
+          rows[nr++] = row_range({0, y, c[2] + 1}, x_lo, x_hi, b);
     }
     return nr;
   }
@@ -245,11 +238,9 @@ class NeighbourGrid {
   void for_each_row(const V& xi, const Binned& b, R&& row) const {
     const std::array<int, D> c = coords(xi);
     const int x_lo = std::max(c[0] - 1, 0), x_hi = std::min(c[0] + 1, n_[0] - 1);
-    auto one = [&](std::array<int, D> cc) {
-      cc[0] = x_lo;
-      const Index begin = b.cell_start[linear(cc)];
-      cc[0] = x_hi;
-      row(begin, b.cell_start[linear(cc) + 1]);
+    auto one = [&](const std::array<int, D>& cc) {
+      const auto [begin, end] = row_range(cc, x_lo, x_hi, b);
+      row(begin, end);
     };
     if constexpr (D == 2) {
       for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
@@ -259,6 +250,15 @@ class NeighbourGrid {
         for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
           one({0, y, z});
     }
+  }
+
+  // The range of b.sorted that the cells x_lo..x_hi of cell c's row along x cover (c[0] ignored).
+  std::pair<Index, Index> row_range(std::array<int, D> c, int x_lo, int x_hi,
+                                    const Binned& b) const {
+    c[0] = x_lo;
+    const Index begin = b.cell_start[linear(c)];
+    c[0] = x_hi;
+    return {begin, b.cell_start[linear(c) + 1]};
   }
 
   [[noreturn]] void report_outside(const std::vector<V>& x, const std::vector<Id>& id) const {

@@ -173,7 +173,7 @@ TEST(Momentum, CollidingBlocksConserveIt) {
   const auto [p0, scale] = momentum(false);
   const Vec<2> left0 = momentum(true).first;
   sim.run();
-  const auto [p1, unused] = momentum(false);
+  const Vec<2> p1 = momentum(false).first;
   const Vec<2> left1 = momentum(true).first;
   std::cout << "colliding blocks: |p1 - p0| / sum m|v| = " << (p1 - p0).norm() / scale
             << ", left block's x momentum " << left0[0] << " -> " << left1[0] << "\n";

@@ -22,11 +22,10 @@ namespace {
 constexpr const char* kPtr = "/modules/sph/wcsph";
 
 struct Maxima {
-  double c = 0, mu = 0, a = 0, v = 0;
+  double c = 0, a = 0, v = 0;
   std::size_t paired = 0;  // particles with a fluid neighbour closer than dx / 2
   void join(const Maxima& o) {
     c = std::max(c, o.c);
-    mu = std::max(mu, o.mu);
     a = std::max(a, o.a);
     v = std::max(v, o.v);
     paired += o.paired;
@@ -446,7 +445,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
 
   // Pass 2: each particle's block sum plus the earlier blocks' overlaps, in block order.
   const auto& sorted = cells.sorted;
-  Maxima mx = tbb::parallel_reduce(
+  const Maxima mx = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, nb, 1), Maxima{},
       [&](const tbb::blocked_range<std::size_t>& r, Maxima local) {
         for (std::size_t b = r.begin(); b != r.end(); ++b) {
@@ -479,9 +478,8 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
         a.join(b);
         return a;
       });
-  mx.mu = mu_all;
   c_max_ = mx.c;
-  mu_max_ = mx.mu;
+  mu_max_ = mu_all;
   a_max_ = mx.a;
   mach_max_ = std::max(mach_max_, mx.v / c0_);
   const double paired = n ? static_cast<double>(mx.paired) / static_cast<double>(n) : 0.0;
