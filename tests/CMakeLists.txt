@@ -4,7 +4,7 @@ include(GoogleTest)
 set(UPM_TEST_DEFINES
   UPM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   UPM_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
-  UPM_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/../shared/reference"
+  UPM_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/tests/reference"
   UPM_ENGINE_EXE="$<TARGET_FILE:upm-engine>")
 
 # One gtest executable whose tests get a ctest label and a per-test timeout [s].

@@ -1,5 +1,5 @@
 // Runs the Martin & Moyce dam break and compares it with the published measurements in
-// ../shared/reference/ (shared by the default-suite and the validation tests).
+// tests/reference/ (shared by the default-suite and the validation tests).
 #pragma once
 
 #include <gtest/gtest.h>
@@ -13,35 +13,6 @@
 #include "test_support.hpp"
 
 namespace upm::test {
-
-// Rows of a reference CSV (lines starting with '#' are the source notes; the first other line is
-// the header).
-inline std::vector<std::vector<double>> read_reference(const std::string& name) {
-  std::ifstream in(std::string(UPM_REFERENCE_DIR) + "/" + name);
-  EXPECT_TRUE(in.good()) << "missing reference data " << name;
-  std::vector<std::vector<double>> rows;
-  std::string line;
-  bool header = true;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    if (header) {
-      header = false;
-      continue;
-    }
-    std::vector<double> row;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) {  // a text cell reads as NaN
-      try {
-        row.push_back(std::stod(cell));
-      } catch (const std::invalid_argument&) {
-        row.push_back(NAN);
-      }
-    }
-    rows.push_back(row);
-  }
-  return rows;
-}
 
 struct DamBreakResult {
   double a = 0, dx = 0;

@@ -9,7 +9,6 @@
 #include <string>
 #include <vector>
 
-#include "dam_break.hpp"  // read_reference
 #include "engine/config.hpp"
 #include "engine/simulation.hpp"
 #include "test_support.hpp"

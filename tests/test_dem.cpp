@@ -1,12 +1,12 @@
-// dem/hertz_mindlin against Chung & Ooi (2011) tests 1-3 (../shared/reference/), and the
+// dem/hertz_mindlin against Chung & Ooi (2011) tests 1-3 (tests/reference/), and the
 // calibrated restitution.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-#include "dam_break.hpp"  // read_reference
-#include "engine/simulation.hpp"
 
+#include "engine/simulation.hpp"
 #include "modules/dem/hertz_mindlin.hpp"
+#include "test_support.hpp"
 
 namespace upm::test {
 namespace {

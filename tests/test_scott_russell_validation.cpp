@@ -1,6 +1,6 @@
 // Scott Russell's wave generator at the paper's spacing (0.005 m), label `validation`: the first
 // crest against Monaghan & Kos (2000) at the three depths, inside the experimental error band
-// (../shared/reference/monaghan_kos_2000_amplitudes.csv: +-0.02 m at 0.116 m, +-0.01 m at 0.21
+// (tests/reference/monaghan_kos_2000_amplitudes.csv: +-0.02 m at 0.116 m, +-0.01 m at 0.21
 // and 0.288 m). The box height is the one calibration parameter, set once on the 0.21 m case
 // (docs/scott_russell.md); 0.116 and 0.288 m are the validation. Also the resolution study.
 #include "scott_russell.hpp"

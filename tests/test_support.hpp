@@ -2,10 +2,12 @@
 // interaction module.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <sys/wait.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -141,6 +143,35 @@ inline Registry registry_with_test_modules() {
   Registry r = modules::registry();
   r.push_back(make_module_info<SoftRepulsion>("test/soft_repulsion", "test-only soft repulsion"));
   return r;
+}
+
+// Rows of a reference CSV (lines starting with '#' are the source notes; the first other line is
+// the header).
+inline std::vector<std::vector<double>> read_reference(const std::string& name) {
+  std::ifstream in(std::string(UPM_REFERENCE_DIR) + "/" + name);
+  EXPECT_TRUE(in.good()) << "missing reference data " << name;
+  std::vector<std::vector<double>> rows;
+  std::string line;
+  bool header = true;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (header) {
+      header = false;
+      continue;
+    }
+    std::vector<double> row;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) {  // a text cell reads as NaN
+      try {
+        row.push_back(std::stod(cell));
+      } catch (const std::invalid_argument&) {
+        row.push_back(NAN);
+      }
+    }
+    rows.push_back(row);
+  }
+  return rows;
 }
 
 }  // namespace upm::test

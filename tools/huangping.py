@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The 2013 Huangping landslide (Jinsha River): scene generator, sensitivity runs and charts.
 
-The 2D cross-section of Jiang, Chen & Qiu Sec. 4 (../shared/papers/README.md): a river 745 m wide
+The 2D cross-section of Jiang, Chen & Qiu Sec. 4 (docs/paper_notes.md): a river 745 m wide
 at the surface and 130 m deep, a 600 m^2 slide (120 000 m^3 over 200 m of river) lying on the
 left bank from the water line to 110 m above it. Thickness t and slope angle alpha are tied by the
 volume: the slide spans the slope length L = 110 / sin(alpha) and holds t L = 600 m^2, so

@@ -28,7 +28,7 @@ import upm_analysis as ua  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEPTHS = {"d0116": 0.116, "d0210": 0.21, "d0288": 0.288}
-REFERENCE = os.path.join(ROOT, "..", "shared", "reference", "monaghan_kos_2000_amplitudes.csv")
+REFERENCE = os.path.join(ROOT, "tests", "reference", "monaghan_kos_2000_amplitudes.csv")
 
 
 def reference():

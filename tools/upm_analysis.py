@@ -1,6 +1,6 @@
 """Shared helpers of the sweep tools (speed_accuracy.py, stability_map.py): running the engine,
 reading its output (summary.json, the .pvd series, VTU frames with VTK's Python reader) and the
-error measures against the published data in ../shared/reference/.
+error measures against the published data in tests/reference/.
 
 The dam-break measures are the ones of tests/dam_break.hpp (the validation tests): front = largest
 fluid x plus half a spacing, residual height = highest fluid particle within one spacing of the back
@@ -20,7 +20,7 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENGINE = os.path.join(ROOT, "build", "apps", "upm-engine")
-REFERENCE = os.path.join(os.path.dirname(ROOT), "shared", "reference")
+REFERENCE = os.path.join(ROOT, "tests", "reference")
 
 
 def require_engine():
