@@ -210,11 +210,50 @@ void apply_checkpoint(const CheckpointData& d, Scene<D>& sc) {
   }
 }
 
+namespace {
+
+// The run id in a checkpoint's metadata, read from its head only; "" for a checkpoint written
+// before run ids, or one whose head is unreadable (load_checkpoint reports that one in full).
+std::string run_id_of(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[8];
+  std::uint64_t len = 0;
+  if (!in.read(magic, 8) || std::memcmp(magic, kMagic, 8) != 0 ||
+      !in.read(reinterpret_cast<char*>(&len), 8) || len > (std::uint64_t{1} << 32))
+    return "";
+  std::string meta(len, '\0');
+  if (!in.read(meta.data(), static_cast<std::streamsize>(len))) return "";
+  const Json j = Json::parse(meta, nullptr, false);
+  return j.is_object() ? j.value("run_id", "") : "";
+}
+
+}  // namespace
+
 std::string latest_checkpoint(const std::string& run_dir) {
   const auto all = checkpoints_of(run_dir);
   if (all.empty())
     throw ConfigError(run_dir, "no checkpoint to resume from (looked in " +
                                    (fs::path(run_dir) / "checkpoints").string() + ")");
+  const std::string id = run_id_of(all.back());
+  for (const auto& c : all) {
+    const std::string other = run_id_of(c);
+    if (!other.empty() && !id.empty() && other != id)
+      throw ConfigError(c.string(), "belongs to run " + other + ", the newest checkpoint " +
+                                        all.back().filename().string() + " to run " + id +
+                                        ": the directory mixes two runs; start afresh with "
+                                        "--overwrite, or remove the other run's checkpoints");
+  }
+  const fs::path summary = fs::path(run_dir) / "summary.json";
+  std::ifstream in(summary);
+  if (in && !id.empty()) {
+    const Json s = Json::parse(in, nullptr, false);
+    const std::string sid = s.is_object() ? s.value("run_id", "") : "";
+    if (!sid.empty() && sid != id)
+      throw ConfigError(summary.string(),
+                        "belongs to run " + sid + ", the checkpoints to run " + id +
+                            ": --resume continues only the run its checkpoints belong to; start "
+                            "afresh with --overwrite");
+  }
   return all.back().string();
 }
 

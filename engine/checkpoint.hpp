@@ -42,7 +42,8 @@ CheckpointData load_checkpoint(const std::string& path);
 template <int D>
 void apply_checkpoint(const CheckpointData& data, Scene<D>& scene);
 
-// The newest checkpoint of a run directory; throws ConfigError if there is none.
+// The newest checkpoint of a run directory. Throws ConfigError if there is none, or if the
+// directory's checkpoints or its summary.json carry different run ids (two runs mixed).
 std::string latest_checkpoint(const std::string& run_dir);
 
 // Deletes all but the `keep` newest checkpoints of a run directory.

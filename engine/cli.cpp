@@ -30,7 +30,7 @@ extern "C" void on_signal(int sig) {
 
 struct Request {
   std::string config, out_dir, resume;
-  bool validate_only = false, print_config = false;
+  bool validate_only = false, print_config = false, overwrite = false;
   const CheckpointData* checkpoint = nullptr;
 };
 
@@ -42,7 +42,8 @@ int run_dimension(const schema::Json& resolved, const Registry& registry, const 
     out << resolved.dump(2) << "\n";
     return 0;
   }
-  check_output_dir(rq.out_dir);
+  // A resumed run continues its own directory; a fresh one must not mix with an earlier run's.
+  check_output_dir(rq.out_dir, rq.overwrite || rq.checkpoint);
   if (rq.validate_only) {
     err << "[upm] " << rq.config << ": valid (" << scene->particle_count() << " particles, " << D
         << "D); output would go to " << rq.out_dir << "\n";
@@ -54,6 +55,7 @@ int run_dimension(const schema::Json& resolved, const Registry& registry, const 
   opt.log = &err;
   opt.progress_tty = &err == &std::cerr && ::isatty(STDERR_FILENO);
   opt.stop_signal = &g_stop;
+  opt.overwrite = rq.overwrite;
   Simulation<D> sim(std::move(scene), opt);
   if (rq.checkpoint) sim.restore(*rq.checkpoint);
   const RunReport report = sim.run();
@@ -88,11 +90,15 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, 
   std::vector<std::string> overrides;
   bool print_docs = false, print_schema = false;
   auto* config_opt = app.add_option("--config,-c", rq.config, "scene file (plain JSON)");
-  app.add_option("--resume", rq.resume,
+  auto* resume_opt = app.add_option("--resume", rq.resume,
                  "continue the run in DIR from its last checkpoint (--set may change /time and "
                  "/output, e.g. --set /time/end=T to extend a finished run)")
       ->excludes(config_opt);
   app.add_option("--out,-o", rq.out_dir, "output directory (default out/<config file stem>)");
+  app.add_flag("--overwrite", rq.overwrite,
+               "remove an earlier run's frames, series, checkpoints and summary from the output "
+               "directory before the run (without it, a fresh run into such a directory stops)")
+      ->excludes(resume_opt);
   app.add_option("--threads,-t", threads, "worker threads (default: all cores)")
       ->check(CLI::Range(1, 4096));
   app.add_option("--set", overrides,

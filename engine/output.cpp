@@ -12,6 +12,8 @@
 #include <vtkUnstructuredGrid.h>
 #include <vtkXMLUnstructuredGridWriter.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -146,18 +148,87 @@ void SeriesWriter::set_entries(std::size_t k, const nlohmann::ordered_json& e, i
   frames_ = frames;
 }
 
-SeriesWriter::SeriesWriter(std::string out_dir, const std::vector<std::string>& sets, bool fresh)
+SeriesWriter::SeriesWriter(std::string out_dir, const std::vector<std::string>& sets)
     : dir_(std::move(out_dir)), sets_(sets), entries_(sets.size()) {
   for (const auto& s : sets_) {
     const fs::path sub = fs::path(dir_) / s;
     std::error_code ec;
     fs::create_directories(sub, ec);
     if (ec) throw IoError(sub.string(), "cannot create directory: " + ec.message());
-    // Frames of an earlier run in the same directory would be mistaken for this run's.
-    if (!fresh) continue;
-    for (const auto& e : fs::directory_iterator(sub, ec))
-      if (e.path().extension() == ".vtu" && e.path().filename().string().rfind(s + "_", 0) == 0)
-        fs::remove(e.path(), ec);
+  }
+}
+
+namespace {
+
+bool ends_with(const std::string& s, const std::string& tail) {
+  return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
+}
+
+// A frame of folder `folder`: <folder>_<digits>.vtu (or its temporary .vtu.tmp).
+bool is_frame(const std::string& folder, const std::string& name) {
+  const std::string stem = ends_with(name, ".vtu")       ? name.substr(0, name.size() - 4)
+                           : ends_with(name, ".vtu.tmp") ? name.substr(0, name.size() - 8)
+                                                         : std::string();
+  if (stem.size() <= folder.size() + 1 || stem.compare(0, folder.size() + 1, folder + "_") != 0)
+    return false;
+  return std::all_of(stem.begin() + static_cast<long>(folder.size()) + 1, stem.end(),
+                     [](unsigned char c) { return std::isdigit(c) != 0; });
+}
+
+bool is_run_file(const std::string& name) {
+  return name == "summary.json" || name == "resolved_config.json" || name == "wave_gauges.csv" ||
+         name == "runup.csv" || ends_with(name, ".pvd") || ends_with(name, "_trajectory.csv") ||
+         ends_with(name, "_centroid.csv");
+}
+
+bool holds_frames(const fs::path& folder) {
+  std::error_code ec;
+  const std::string name = folder.filename().string();
+  for (const auto& e : fs::directory_iterator(folder, ec))
+    if (is_frame(name, e.path().filename().string())) return true;
+  return false;
+}
+
+}  // namespace
+
+std::vector<std::string> earlier_run_files(const std::string& dir) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return out;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (e.is_directory(ec)) {
+      if (name == "checkpoints" || name == "at_failure" || holds_frames(e.path()))
+        out.push_back(name + "/");
+    } else if (is_run_file(name)) {
+      out.push_back(name);
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+void remove_earlier_run(const std::string& dir) {
+  for (const auto& entry : earlier_run_files(dir)) {
+    const fs::path p = fs::path(dir) / entry;
+    std::error_code ec;
+    if (entry.back() != '/') {
+      fs::remove(p, ec);
+    } else if (entry == "checkpoints/" || entry == "at_failure/") {
+      fs::remove_all(p, ec);
+    } else {
+      const std::string folder = entry.substr(0, entry.size() - 1);
+      std::vector<fs::path> frames;
+      for (const auto& e : fs::directory_iterator(p, ec))
+        if (is_frame(folder, e.path().filename().string())) frames.push_back(e.path());
+      for (const auto& f : frames) {
+        fs::remove(f, ec);
+        if (ec) throw IoError(f.string(), "cannot remove the earlier run's frame: " + ec.message());
+      }
+      if (fs::is_empty(p, ec)) fs::remove(p, ec);
+      ec.clear();
+    }
+    if (ec) throw IoError(p.string(), "cannot remove the earlier run's file: " + ec.message());
   }
 }
 

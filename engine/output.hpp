@@ -45,8 +45,9 @@ void write_vtu(const SetSnapshot& s, const std::string& path);
 // The .pvd series of every set of a run.
 class SeriesWriter {
  public:
-  // fresh: delete the frames an earlier run left in the set folders (not when resuming).
-  SeriesWriter(std::string out_dir, const std::vector<std::string>& sets, bool fresh = true);
+  // Creates the set folders; frames already there are left alone (a fresh run refuses a directory
+  // with an earlier run's files before it gets here: earlier_run_files).
+  SeriesWriter(std::string out_dir, const std::vector<std::string>& sets);
   // The (time, file) entries of set k, and restoring them when a run resumes.
   nlohmann::ordered_json entries(std::size_t k) const;
   void set_entries(std::size_t k, const nlohmann::ordered_json& e, int frames);
@@ -60,6 +61,18 @@ class SeriesWriter {
   std::vector<std::vector<std::pair<double, std::string>>> entries_;
   int frames_ = 0;
 };
+
+// What a run writes into its output directory, found there: the top level's `summary.json`,
+// `resolved_config.json`, `*.pvd` series and the probes' and bodies' CSVs (`wave_gauges.csv`,
+// `runup.csv`, `*_trajectory.csv`, `*_centroid.csv`), the `checkpoints/` and `at_failure/` folders,
+// and each folder S holding frames `S_NNNNNN.vtu`. Paths relative to `dir`, sorted; empty when `dir`
+// does not exist. Anything else in the directory is the user's and is never touched.
+std::vector<std::string> earlier_run_files(const std::string& dir);
+
+// Removes what earlier_run_files finds (the frames inside a frame folder, then the folder if it is
+// left empty; the checkpoints/ and at_failure/ folders whole). Throws IoError naming a file it
+// cannot remove.
+void remove_earlier_run(const std::string& dir);
 
 // Runs jobs on one background thread, one at a time. submit() waits while a job is in flight; the
 // first exception a job throws is rethrown by the next submit() or by finish().

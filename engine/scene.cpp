@@ -486,7 +486,10 @@ void Scene<D>::rebuild_neighbours() {
       e.set = s.name();
       throw;
     }
-    if (reorder || !binned_once_) {
+    // A fixed set is binned once, and reordered then. A moving set only on the reorder steps, also
+    // right after a resume: its memory order is the checkpoint's, which is the order an
+    // uninterrupted run has at that step, so a resumed run writes the same frames byte for byte.
+    if (reorder || !s.moving()) {
       s.reorder(b.sorted);
       std::vector<std::uint32_t> cell(b.cell.size());
       for (std::size_t i = 0; i < cell.size(); ++i)

@@ -10,6 +10,7 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <random>
 #include <sstream>
 
 #include "engine/checkpoint.hpp"
@@ -39,6 +40,26 @@ std::string format_duration(double s) {
   return os.str();
 }
 
+// 64 random bits and the start time, in hex: unique enough to tell two runs of one directory apart.
+std::string new_run_id() {
+  std::random_device rd;
+  const std::uint64_t bits = (static_cast<std::uint64_t>(rd()) << 32) ^ rd();
+  const auto now = std::chrono::system_clock::now().time_since_epoch();
+  std::ostringstream os;
+  os << std::hex << std::setw(10) << std::setfill('0')
+     << std::chrono::duration_cast<std::chrono::seconds>(now).count() << "-" << std::setw(16)
+     << bits;
+  return os.str();
+}
+
+std::string list(const std::vector<std::string>& names) {
+  std::string out;
+  for (std::size_t k = 0; k < names.size() && k < 6; ++k)
+    out += (k ? ", " : "") + names[k];
+  if (names.size() > 6) out += ", ...";
+  return out;
+}
+
 }  // namespace
 
 template <int D>
@@ -46,8 +67,7 @@ struct Simulation<D>::Output {
   SeriesWriter series;
   BackgroundWriter background;
   double last_frame_time = -1;
-  Output(const std::string& dir, const std::vector<std::string>& sets, bool fresh)
-      : series(dir, sets, fresh) {}
+  Output(const std::string& dir, const std::vector<std::string>& sets) : series(dir, sets) {}
 };
 
 template <int D>
@@ -198,6 +218,7 @@ Json Simulation<D>::loop_state() const {
       series[sc.sets[k]->name()] = out_->series.entries(k);
   return {{"format", kCheckpointFormat},
           {"upm_version", UPM_VERSION},
+          {"run_id", run_id_},
           {"dimension", D},
           {"config", sc.config},
           {"time", sc.time},
@@ -351,6 +372,7 @@ void Simulation<D>::restore(const CheckpointData& data) {
     if (m.at("modules").contains(mod->key())) mod->load_state(m["modules"][mod->key()]);
   restored_series_ = m.at("series");
   st_.trajectories = m.at("trajectories");
+  run_id_ = m.value("run_id", "");
   load_rigid_state(m.at("rigid"));
   first_evaluation_ = false;
   resumed_ = true;
@@ -371,13 +393,18 @@ RunReport Simulation<D>::run() {
   std::vector<std::string> names;
   for (const auto& s : sc.sets)
     names.push_back(s->name());
+  if (!resumed_) run_id_ = new_run_id();
   if (!opt_.out_dir.empty()) {
+    if (!resumed_) {
+      check_output_dir(opt_.out_dir, opt_.overwrite);
+      if (opt_.overwrite) remove_earlier_run(opt_.out_dir);
+    }
     std::error_code ec;
     fs::create_directories(opt_.out_dir, ec);
     if (ec) throw IoError(opt_.out_dir, "cannot create the output directory: " + ec.message());
     write_text_atomic((fs::path(opt_.out_dir) / "resolved_config.json").string(),
                       sc.config.dump(2) + "\n");
-    out_ = std::make_unique<Output>(opt_.out_dir, names, !resumed_);
+    out_ = std::make_unique<Output>(opt_.out_dir, names);
     if (resumed_)
       for (std::size_t k = 0; k < names.size(); ++k)
         out_->series.set_entries(k, restored_series_.at(names[k]), st_.frame);
@@ -458,6 +485,7 @@ RunReport Simulation<D>::run() {
           write_vtu(snapshot<D>(*set, sc.time), (dir / (set->name() + ".vtu")).string());
         write_text_atomic((fs::path(opt_.out_dir) / "summary.json").string(),
                           Json({{"status", "failed"},
+                                {"run_id", run_id_},
                                 {"error", e.what()},
                                 {"step", e.step},
                                 {"time", e.time},
@@ -496,6 +524,7 @@ RunReport Simulation<D>::run() {
   const auto particles = sc.particle_count();
   Json summary = {
       {"status", status},
+      {"run_id", run_id_},
       {"upm_version", UPM_VERSION},
       {"config", opt_.config_path},
       {"dimension", D},
@@ -540,7 +569,7 @@ RunReport Simulation<D>::run() {
 template class Simulation<2>;
 template class Simulation<3>;
 
-void check_output_dir(const std::string& dir) {
+void check_output_dir(const std::string& dir, bool overwrite) {
   std::error_code ec;
   fs::path p = fs::absolute(dir, ec);
   if (ec) throw UsageError("--out " + dir + ": invalid path");
@@ -549,6 +578,11 @@ void check_output_dir(const std::string& dir) {
       throw UsageError("--out " + dir + ": exists and is not a directory");
     if (::access(p.c_str(), W_OK | X_OK) != 0)
       throw UsageError("--out " + dir + ": directory is not writable");
+    const auto earlier = earlier_run_files(dir);
+    if (!earlier.empty() && !overwrite)
+      throw UsageError("--out " + dir + ": holds an earlier run's files (" + list(earlier) +
+                       "); a fresh run does not mix with them: pass --overwrite to remove them " +
+                       "first, --resume " + dir + " to continue that run, or choose another --out");
     return;
   }
   // The nearest existing ancestor must be a writable directory.

@@ -25,6 +25,9 @@ struct RunOptions {
   const std::atomic<int>* stop_signal = nullptr;  // non-zero: finish the step and stop cleanly
   long long max_steps = 0;                        // > 0: stop after this many steps (benchmarks)
   bool sequential_nodes = false;  // run a level's nodes one after another (benchmarks)
+  // A fresh run into a directory that holds an earlier run's files (earlier_run_files) removes
+  // them first with overwrite, and stops with a UsageError without.
+  bool overwrite = false;
 };
 
 struct RunReport {
@@ -74,6 +77,9 @@ class Simulation {
   } st_;
   bool resumed_ = false;
   schema::Json restored_series_;
+  // Names this run in its checkpoints and summary.json: --resume continues only the run that its
+  // checkpoints belong to. Drawn at a fresh start, carried through resumes.
+  std::string run_id_;
 
   std::unique_ptr<Scene<D>> scene_;
   RunOptions opt_;
@@ -86,8 +92,9 @@ class Simulation {
   std::string binding_;
 };
 
-// Checks that `dir` exists and is writable, or can be created; creates nothing. Throws UsageError.
-void check_output_dir(const std::string& dir);
+// Checks that `dir` exists and is writable, or can be created, and (for a fresh run, without
+// overwrite) that it holds no earlier run's files; creates and removes nothing. Throws UsageError.
+void check_output_dir(const std::string& dir, bool overwrite);
 
 // Builds the scene for the config's dimension and runs it.
 RunReport run_config(const schema::Json& resolved, const Registry& registry,

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <map>
 #include <thread>
 
 #include "engine/checkpoint.hpp"
@@ -33,7 +34,7 @@ void expect_same_frames(const fs::path& a, const fs::path& b) {
   ASSERT_EQ(fa.size(), fb.size());
   for (std::size_t k = 0; k < fa.size(); ++k) {
     ASSERT_EQ(fs::relative(fa[k], a), fs::relative(fb[k], b));
-    ASSERT_EQ(read_file(fa[k]), read_file(fb[k])) << fa[k];
+    ASSERT_TRUE(read_file(fa[k]) == read_file(fb[k])) << fa[k] << " differs from " << fb[k];
   }
   EXPECT_EQ(read_file(a / "fluid.pvd"), read_file(b / "fluid.pvd"));
 }
@@ -199,6 +200,112 @@ TEST(Checkpoint, GuardStopResumesWithARaisedOverlapLimit) {
   EXPECT_EQ(r.code, 0) << r.output;
   r = run_engine("--resume " + run.string() + " --set /modules/dem/hertz_mindlin/poisson=0.2");
   EXPECT_EQ(r.code, 2) << r.output;
+}
+
+// The run id of every checkpoint in `dir` (one entry per checkpoint).
+std::vector<std::string> checkpoint_run_ids(const fs::path& dir) {
+  std::vector<std::string> ids;
+  for (const auto& e : fs::directory_iterator(dir / "checkpoints"))
+    ids.push_back(load_checkpoint(e.path().string()).meta.at("run_id").get<std::string>());
+  return ids;
+}
+
+std::string summary_run_id(const fs::path& dir) {
+  return Json::parse(read_file(dir / "summary.json")).at("run_id").get<std::string>();
+}
+
+// Every file under `dir` with its bytes.
+std::map<std::string, std::string> tree_of(const fs::path& dir) {
+  std::map<std::string, std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) out[fs::relative(e.path(), dir).string()] = read_file(e.path());
+  return out;
+}
+
+// A second fresh run into a directory that holds a first run's files, with another end time:
+// refused without --overwrite (nothing touched), and with it the directory holds only the second
+// run, whose --resume continues the second run and no other.
+void second_run_into_the_same_directory(double first_end, double second_end) {
+  TempDir tmp;
+  const fs::path dir = tmp.path() / "run", full = tmp.path() / "full";
+  auto end = [](double t) { return " --set /time/end=" + std::to_string(t); };
+  ASSERT_EQ(run_engine("--config " + kBallistic + end(first_end) + " --out " + dir.string()).code,
+            0);
+  const std::string first_id = summary_run_id(dir);
+  const auto before = tree_of(dir);
+
+  auto r = run_engine("--config " + kBallistic + end(second_end) + " --out " + dir.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("holds an earlier run's files"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--overwrite"), std::string::npos) << r.output;
+  EXPECT_EQ(tree_of(dir), before) << "a refused run changed the directory";
+  r = run_engine("--config " + kBallistic + end(second_end) + " --validate-only --out " +
+                 dir.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_EQ(run_engine("--config " + kBallistic + end(second_end) +
+                       " --validate-only --overwrite --out " + dir.string())
+                .code,
+            0);
+  EXPECT_EQ(tree_of(dir), before) << "--validate-only removed files";
+
+  write_file(dir / "notes.txt", "the user's own file");
+  r = run_engine("--config " + kBallistic + end(second_end) + " --overwrite --out " + dir.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string second_id = summary_run_id(dir);
+  EXPECT_NE(second_id, first_id);
+  for (const auto& id : checkpoint_run_ids(dir))
+    EXPECT_EQ(id, second_id) << "a checkpoint of the first run is left";
+  EXPECT_EQ(read_file(dir / "notes.txt"), "the user's own file");
+  // Only the second run's frames: the same as the second run into an empty directory.
+  ASSERT_EQ(run_engine("--config " + kBallistic + end(second_end) + " --out " + full.string()).code,
+            0);
+  expect_same_frames(full, dir);
+
+  // --resume continues the second run: extended, it ends as one uninterrupted longer run.
+  const double longer = 1.0;  // (ballistic leaves its domain at 1.19 s)
+  r = run_engine("--resume " + dir.string() + end(longer));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(summary_run_id(dir), second_id);
+  const fs::path whole = tmp.path() / "whole";
+  ASSERT_EQ(run_engine("--config " + kBallistic + end(longer) + " --out " + whole.string()).code, 0);
+  expect_same_frames(whole, dir);
+}
+
+TEST(OutputDirectory, ShorterSecondRunReplacesALongerOneOnlyWithOverwrite) {
+  second_run_into_the_same_directory(0.8, 0.4);
+}
+
+TEST(OutputDirectory, LongerSecondRunReplacesAShorterOneOnlyWithOverwrite) {
+  second_run_into_the_same_directory(0.4, 0.8);
+}
+
+// A directory whose checkpoints or summary belong to two runs (copied together by hand) is refused
+// by --resume, naming both run ids.
+TEST(OutputDirectory, ResumeRefusesADirectoryThatMixesTwoRuns) {
+  TempDir tmp;
+  const fs::path a = tmp.path() / "a", b = tmp.path() / "b";
+  ASSERT_EQ(run_engine("--config " + kBallistic + " --out " + a.string()).code, 0);
+  ASSERT_EQ(
+      run_engine("--config " + kBallistic + " --set /time/end=0.5 --out " + b.string()).code, 0);
+  const std::string id_a = summary_run_id(a), id_b = summary_run_id(b);
+
+  const fs::path mixed = tmp.path() / "mixed";
+  fs::copy(b, mixed, fs::copy_options::recursive);
+  fs::copy_file(a / "summary.json", mixed / "summary.json", fs::copy_options::overwrite_existing);
+  auto r = run_engine("--resume " + mixed.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(id_a), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(id_b), std::string::npos) << r.output;
+
+  fs::remove_all(mixed);
+  fs::copy(b, mixed, fs::copy_options::recursive);
+  const fs::path newest_of_a = latest_checkpoint(a.string());
+  fs::copy_file(newest_of_a, mixed / "checkpoints" / "ckpt_999999999.bin");
+  r = run_engine("--resume " + mixed.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("mixes two runs"), std::string::npos) << r.output;
+  EXPECT_EQ(run_engine("--resume " + b.string()).code, 0);
+  EXPECT_EQ(run_engine("--resume " + b.string() + " --overwrite").code, 2);
 }
 
 TEST(Checkpoint, BadCheckpointsAreClearErrors) {

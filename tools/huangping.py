@@ -153,7 +153,7 @@ FIELDS = ["case", "kernel", "spacing_m", "thickness_m", "slope_deg", "friction",
 def engine_run(args, name, sets):
     """Runs one case; returns its row (FIELDS) and prints the engine's last error if it failed."""
     out = os.path.join(args.out, name)
-    cmd = [args.engine, "--out", out, "--threads", str(args.threads)]
+    cmd = [args.engine, "--out", out, "--overwrite", "--threads", str(args.threads)]
     cfg = os.path.join(args.out, name + ".json")
     os.makedirs(args.out, exist_ok=True)
     with open(cfg, "w") as f:

@@ -60,7 +60,7 @@ def run(args, tag, name, height=None, release=0.0, spacing=None, extra=()):
         sets.append("/spacing=%r" % spacing)
     sets += list(extra)
     cmd = [args.engine, "--config", os.path.join(ROOT, "configs", "scott_russell_%s.json" % tag),
-           "--out", out, "--threads", str(args.threads)]
+           "--out", out, "--overwrite", "--threads", str(args.threads)]
     for s in sets:
         cmd += ["--set", s]
     t0 = time.time()

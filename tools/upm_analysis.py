@@ -42,7 +42,7 @@ def write_rows(path, rows, fields=None):
 
 def run_engine(config, overrides, out, threads=None, timeout=None):
     """Runs upm-engine; returns (exit code, summary dict or {}, stderr text, wall seconds)."""
-    cmd = [ENGINE, "--config", config, "--out", out]
+    cmd = [ENGINE, "--config", config, "--out", out, "--overwrite"]
     if threads:
         cmd += ["--threads", str(threads)]
     for o in overrides:
