@@ -68,3 +68,10 @@ set_tests_properties(HuangpingTool.WindowMaxima PROPERTIES LABELS unit TIMEOUT 6
 add_test(NAME SweepTools.Measures
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep_tools.py -v)
 set_tests_properties(SweepTools.Measures PROPERTIES LABELS unit TIMEOUT 300)
+
+# tools/render.sh's default framing on the quick-start scene's first frame (Debian's python3;
+# skipped, exit 77, where ParaView is not installed).
+add_test(NAME Render.DefaultExtent
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_render.py -v)
+set_tests_properties(Render.DefaultExtent PROPERTIES LABELS unit TIMEOUT 120 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "UPM_ENGINE_EXE=$<TARGET_FILE:upm-engine>")

@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Renders a run's particle series without a GUI: tools/render.sh RUN_DIR OUT_DIR [options of
 # tools/render_particles.py]. Uses pvpython from PATH or from tools/install_paraview.sh's prefix
-# (/opt/upm-paraview), on a private Xvfb display when there is no display.
+# ($UPM_PARAVIEW_PREFIX, default /opt/upm-paraview), on a private Xvfb display when there is no
+# display.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
-prefix=/opt/upm-paraview
+prefix="${UPM_PARAVIEW_PREFIX:-/opt/upm-paraview}"
 if command -v pvpython >/dev/null 2>&1; then
   pv=(pvpython)
 elif [ -x "$prefix/usr/bin/pvpython" ]; then

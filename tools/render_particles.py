@@ -7,8 +7,12 @@ in one solid colour on top, the walls in grey.
   tools/render.sh RUN_DIR OUT_DIR [--area A|B|all] [--x0 X --x1 X --z0 Z --z1 Z] [--every N]
                   [--start T] [--end T] [--vmax V] [--size W H] [--title TEXT]
 
-Areas of the Huangping scene: A (slide entry) x -120..220 m, B (run-up on the far bank)
-x 560..870 m; `all` the whole cross-section. Frames go to OUT_DIR/frame_NNNN.png.
+The picture frames the run's own extent by default: the union of the bounds of the first frame
+of walls.pvd and fluid.pvd (those that exist), plus a margin of 5 % of its larger side. x is the
+first coordinate, z the second (vertical). Named areas of the Huangping scene instead: A (slide
+entry) x -120..220 m, B (run-up on the far bank) x 560..870 m, `all` the whole cross-section.
+Each of --x0 --x1 --z0 --z1 given overrides that edge of either. Frames go to
+OUT_DIR/frame_NNNN.png.
 """
 import argparse
 import os
@@ -24,17 +28,39 @@ if os.environ.get("UPM_PARAVIEW_PYTHONPATH"):
 from paraview.simple import (ColorBy, CreateView, GetColorTransferFunction,  # noqa: E402
                              GetScalarBar, PVDReader, Render, SaveScreenshot, Show, Text)
 
+MARGIN = 0.05  # of the run's larger side, on each side of its extent
 AREAS = {"A": (-120.0, 220.0, -135.0, 120.0), "B": (560.0, 870.0, -135.0, 85.0),
          "all": (-130.0, 870.0, -140.0, 125.0)}
 SOLID_COLOURS = {"slide": [0.55, 0.33, 0.12], "box": [0.55, 0.33, 0.12],
                  "grains": [0.55, 0.33, 0.12]}
 
 
+def run_extent(readers):
+    """(x0, x1, z0, z1): the union of the first frame's bounds of walls and fluid, with MARGIN."""
+    lo, hi = [float("inf")] * 2, [-float("inf")] * 2
+    for name in ("walls", "fluid"):
+        if name not in readers:
+            continue
+        r = readers[name]
+        times = list(r.TimestepValues)
+        r.UpdatePipeline(times[0] if times else 0.0)
+        b = r.GetDataInformation().GetBounds()  # (xmin, xmax, ymin, ymax, zmin, zmax)
+        if b[0] > b[1]:  # an empty set
+            continue
+        lo = [min(lo[0], b[0]), min(lo[1], b[2])]
+        hi = [max(hi[0], b[1]), max(hi[1], b[3])]
+    if lo[0] > hi[0]:
+        sys.exit("no particles in the first frame of walls.pvd / fluid.pvd")
+    m = MARGIN * max(hi[0] - lo[0], hi[1] - lo[1], 1e-9)
+    return lo[0] - m, hi[0] + m, lo[1] - m, hi[1] + m
+
+
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("run")
     ap.add_argument("out")
-    ap.add_argument("--area", default="all", choices=sorted(AREAS))
+    ap.add_argument("--area", choices=sorted(AREAS),
+                    help="a named area of the Huangping scene (default: the run's own extent)")
     for k in ("x0", "x1", "z0", "z1", "start", "end", "vmax"):
         ap.add_argument("--" + k, type=float)
     ap.add_argument("--every", type=int, default=1, help="render every N-th frame")
@@ -42,9 +68,6 @@ def main(argv):
     ap.add_argument("--title", default="")
     ap.add_argument("--point-size", type=float, default=3.0)
     a = ap.parse_args(argv)
-    x0, x1, z0, z1 = AREAS[a.area]
-    x0, x1 = a.x0 if a.x0 is not None else x0, a.x1 if a.x1 is not None else x1
-    z0, z1 = a.z0 if a.z0 is not None else z0, a.z1 if a.z1 is not None else z1
     os.makedirs(a.out, exist_ok=True)
 
     view = CreateView("RenderView")
@@ -62,6 +85,9 @@ def main(argv):
             readers[name] = PVDReader(FileName=pvd)
     if "fluid" not in readers:
         sys.exit("no fluid.pvd in %s" % a.run)
+    x0, x1, z0, z1 = AREAS[a.area] if a.area else run_extent(readers)
+    x0, x1 = a.x0 if a.x0 is not None else x0, a.x1 if a.x1 is not None else x1
+    z0, z1 = a.z0 if a.z0 is not None else z0, a.z1 if a.z1 is not None else z1
     for name, r in readers.items():
         d = Show(r, view)
         d.SetRepresentationType("Points")
