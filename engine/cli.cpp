@@ -90,10 +90,11 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, 
   std::vector<std::string> overrides;
   bool print_docs = false, print_schema = false;
   auto* config_opt = app.add_option("--config,-c", rq.config, "scene file (plain JSON)");
-  auto* resume_opt = app.add_option("--resume", rq.resume,
-                 "continue the run in DIR from its last checkpoint (--set may change /time and "
-                 "/output, e.g. --set /time/end=T to extend a finished run)")
-      ->excludes(config_opt);
+  auto* resume_opt =
+      app.add_option("--resume", rq.resume,
+                     "continue the run in DIR from its last checkpoint (--set may change /time and "
+                     "/output, e.g. --set /time/end=T to extend a finished run)")
+          ->excludes(config_opt);
   app.add_option("--out,-o", rq.out_dir, "output directory (default out/<config file stem>)");
   app.add_flag("--overwrite", rq.overwrite,
                "remove an earlier run's frames, series, checkpoints and summary from the output "
@@ -141,7 +142,7 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, 
           throw UsageError("--set " + o + ": a resumed run may change only /time/..., " +
                            "/output/... and /modules/dem/hertz_mindlin/max_overlap (the scene " +
                            "itself is the checkpoint's)");
-        apply_override(doc, o);
+        apply_override(doc, o, &registry);
       }
       const schema::Json resolved = resolve_config(std::move(doc), registry);
       rq.out_dir = rq.resume;
@@ -165,7 +166,7 @@ int run_cli(int argc, char** argv, const Registry& registry, std::ostream& out, 
     }
     schema::Json doc = load_config_file(rq.config);
     for (const auto& o : overrides)
-      apply_override(doc, o);
+      apply_override(doc, o, &registry);
     if (print_schema) {
       out << scene_schema(config_dimension(doc), registry).dump(2) << "\n";
       return 0;

@@ -1,5 +1,6 @@
 #include "engine/config.hpp"
 
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -37,6 +38,11 @@ Json parse_config_text(const std::string& text, const std::string& source) {
 }
 
 Json load_config_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw ConfigError(path,
+                      "is a directory, not a config file (give a scene's .json file, e.g. "
+                      "configs/scott_russell_d0210.json)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path, "cannot read the config file (no such file or no permission)");
   std::ostringstream ss;
@@ -45,19 +51,25 @@ Json load_config_file(const std::string& path) {
   return parse_config_text(ss.str(), path);
 }
 
-void apply_override(Json& doc, const std::string& assignment) {
+void apply_override(Json& doc, const std::string& assignment, const Registry* registry) {
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || assignment.empty() || assignment[0] != '/')
     throw UsageError("--set " + assignment + ": expected /json/pointer=VALUE, e.g. " +
                      "--set /time/end=0.5");
   const std::string ptr = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
-  Json value;
-  try {
-    value = Json::parse(text);
-  } catch (const Json::exception&) {
-    throw UsageError("--set " + assignment + ": VALUE is not valid JSON (quote a string: " + ptr +
-                     "='\"text\"')");
+  Json value = Json::parse(text, nullptr, false);
+  if (value.is_discarded()) {
+    const Json* key = nullptr;
+    Json scene;
+    if (registry) {
+      scene = scene_schema(config_dimension(doc), *registry);
+      key = schema::at(scene, ptr);
+    }
+    if (!key || key->value("type", "") != "string")
+      throw UsageError("--set " + assignment + ": VALUE is not valid JSON (quote a string: " + ptr +
+                       "='\"text\"')");
+    value = text;
   }
   try {
     doc[Json::json_pointer(ptr)] = value;
@@ -74,7 +86,31 @@ int config_dimension(const Json& doc) {
   return 2;
 }
 
+namespace {
+
+// /modules/sph/wcsph/kernel is /kernel's older name: moved there (the object rebuilt without it).
+// No reference into `doc` is held across an insertion: ordered_json's storage is a vector.
+void move_kernel_key(Json& doc) {
+  static const Json::json_pointer old_ptr("/modules/sph/wcsph");
+  if (!doc.is_object() || !doc.contains(old_ptr) || !doc[old_ptr].is_object() ||
+      !doc[old_ptr].contains("kernel"))
+    return;
+  const Json kernel = doc[old_ptr]["kernel"];
+  if (doc.contains("kernel") && doc["kernel"] != kernel)
+    throw ConfigError("/modules/sph/wcsph/kernel",
+                      "is /kernel's older name and disagrees with /kernel (" +
+                          doc["kernel"].dump() + "): give the kernel once, as /kernel");
+  Json rest = Json::object();
+  for (const auto& [k, v] : doc[old_ptr].items())
+    if (k != "kernel") rest[k] = v;
+  doc[old_ptr] = std::move(rest);
+  doc["kernel"] = kernel;
+}
+
+}  // namespace
+
 Json resolve_config(Json doc, const Registry& registry) {
+  move_kernel_key(doc);
   schema::resolve(doc, scene_schema(config_dimension(doc), registry));
   // A derived default, written out so the resolved config shows the value used.
   if (!doc["output"].contains("checkpoint_interval"))

@@ -65,8 +65,8 @@ class SeriesWriter {
 // What a run writes into its output directory, found there: the top level's `summary.json`,
 // `resolved_config.json`, `*.pvd` series and the probes' and bodies' CSVs (`wave_gauges.csv`,
 // `runup.csv`, `*_trajectory.csv`, `*_centroid.csv`), the `checkpoints/` and `at_failure/` folders,
-// and each folder S holding frames `S_NNNNNN.vtu`. Paths relative to `dir`, sorted; empty when `dir`
-// does not exist. Anything else in the directory is the user's and is never touched.
+// and each folder S holding frames `S_NNNNNN.vtu`. Paths relative to `dir`, sorted; empty when
+// `dir` does not exist. Anything else in the directory is the user's and is never touched.
 std::vector<std::string> earlier_run_files(const std::string& dir);
 
 // Removes what earlier_run_files finds (the frames inside a frame folder, then the folder if it is

@@ -418,6 +418,12 @@ Json scene_schema(int dim, const Registry& registry) {
                                         .def = 1.3,
                                         .min = 1.0,
                                         .max = 3.0})},
+          {"kernel",
+           schema::string("smoothing kernel of every SPH sum, the fluid's and the coupling's "
+                          "(support 2h): wendland_c2 by default; the paper's cubic_spline (Eq. 4) "
+                          "pairs particles at h/dx = 1.3 within a second of flow "
+                          "(docs/stability.md)",
+                          "wendland_c2", {"cubic_spline", "wendland_c2"})},
           {"gravity", gravity},
           {"domain",
            schema::object("the box particles must stay in (leaving it stops the run)",

@@ -1,6 +1,7 @@
 #include "engine/schema.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <sstream>
 #include <valijson/adapters/nlohmann_json_adapter.hpp>
@@ -253,6 +254,30 @@ Json object(const std::string& doc, const std::vector<Property>& properties,
   }
   if (!required.empty()) s["required"] = required;
   if (create_if_absent) s["x-create"] = true;
+  return s;
+}
+
+const Json* at(const Json& schema, const std::string& ptr) {
+  const Json* s = &schema;
+  Json::json_pointer p;
+  try {
+    p = Json::json_pointer(ptr);
+  } catch (const Json::exception&) {
+    return nullptr;
+  }
+  std::vector<std::string> tokens;
+  for (Json::json_pointer q = p; !q.empty(); q.pop_back())
+    tokens.insert(tokens.begin(), q.back());
+  for (const auto& token : tokens) {
+    if (s->contains("properties") && (*s)["properties"].contains(token))
+      s = &(*s)["properties"][token];
+    else if (s->contains("items") && !token.empty() &&
+             std::all_of(token.begin(), token.end(),
+                         [](unsigned char c) { return std::isdigit(c); }))
+      s = &(*s)["items"];
+    else
+      return nullptr;
+  }
   return s;
 }
 

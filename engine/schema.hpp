@@ -53,6 +53,10 @@ struct Property {
 Json object(const std::string& doc, const std::vector<Property>& properties,
             bool create_if_absent = false);
 
+// The declaration of the value at JSON pointer `ptr` of a document that follows `schema` (through
+// objects' properties and arrays' items); nullptr where the schema declares nothing there.
+const Json* at(const Json& schema, const std::string& ptr);
+
 // JSON pointer helpers ("a/b" -> "a~1b").
 std::string escape_key(const std::string& key);
 

@@ -267,7 +267,8 @@ void second_run_into_the_same_directory(double first_end, double second_end) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(summary_run_id(dir), second_id);
   const fs::path whole = tmp.path() / "whole";
-  ASSERT_EQ(run_engine("--config " + kBallistic + end(longer) + " --out " + whole.string()).code, 0);
+  ASSERT_EQ(run_engine("--config " + kBallistic + end(longer) + " --out " + whole.string()).code,
+            0);
   expect_same_frames(whole, dir);
 }
 
@@ -285,8 +286,8 @@ TEST(OutputDirectory, ResumeRefusesADirectoryThatMixesTwoRuns) {
   TempDir tmp;
   const fs::path a = tmp.path() / "a", b = tmp.path() / "b";
   ASSERT_EQ(run_engine("--config " + kBallistic + " --out " + a.string()).code, 0);
-  ASSERT_EQ(
-      run_engine("--config " + kBallistic + " --set /time/end=0.5 --out " + b.string()).code, 0);
+  ASSERT_EQ(run_engine("--config " + kBallistic + " --set /time/end=0.5 --out " + b.string()).code,
+            0);
   const std::string id_a = summary_run_id(a), id_b = summary_run_id(b);
 
   const fs::path mixed = tmp.path() / "mixed";

@@ -73,6 +73,38 @@ TEST(Cli, ConfigErrorsExitTwoAndWriteNothing) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+TEST(Cli, ConfigThatIsADirectorySaysSo) {
+  TempDir tmp;
+  const auto r = run_engine("--config " + std::string(UPM_CONFIG_DIR) + " --out " + tmp.str("o"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("is a directory"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("malformed"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(tmp.path() / "o"));
+}
+
+// A plain word is a string where the key is one; a number key keeps the JSON error, and a quoted
+// string still works.
+TEST(Cli, SetTakesAPlainWordAsAStringWhereTheKeyIsOne) {
+  const std::string dam = std::string(UPM_CONFIG_DIR) + "/dam_break.json";
+  auto r = run_engine("--config " + dam +
+                      " --set /modules/sph/wcsph/density_diffusion=molteni --print-config");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(Json::parse(r.output)["modules"]["sph"]["wcsph"]["density_diffusion"], "molteni");
+  r = run_engine("--config " + dam + " --set /kernel=cubic_spline --print-config");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(Json::parse(r.output)["kernel"], "cubic_spline");
+  r = run_engine("--config " + dam + " --set '/notes=\"quoted text\"' --print-config");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(Json::parse(r.output)["notes"], "quoted text");
+  r = run_engine("--config " + dam + " --set /time/end=soon --validate-only");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("VALUE is not valid JSON"), std::string::npos) << r.output;
+  r = run_engine("--config " + dam + " --set /modules/sph/wcsph/density_diffusion=sideways " +
+                 "--validate-only");
+  EXPECT_EQ(r.code, 2);  // a string, but not one of the allowed values: the schema's error
+  EXPECT_NE(r.output.find("/modules/sph/wcsph/density_diffusion"), std::string::npos) << r.output;
+}
+
 TEST(Cli, UnwritableOutputDirectoryExitsTwoBeforeTheRun) {
   TempDir tmp;
   write_file(tmp.path() / "a_file", "x");

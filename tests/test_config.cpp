@@ -185,6 +185,35 @@ TEST(Config, MalformedOverridesAreUsageErrors) {
   EXPECT_THROW(apply_override(doc, "/time/end/x=1"), ConfigError);  // through a number
 }
 
+// With the scene's schema, a VALUE that is not JSON is a string where the key is declared one.
+TEST(Config, PlainWordIsAStringWhereTheSchemaDeclaresOne) {
+  Json doc = load_shipped("ballistic.json");
+  apply_override(doc, "/notes=hello", &reg());
+  apply_override(doc, "/kernel=cubic_spline", &reg());
+  EXPECT_EQ(doc["notes"], "hello");
+  EXPECT_EQ(doc["kernel"], "cubic_spline");
+  EXPECT_THROW(apply_override(doc, "/time/end=soon", &reg()), UsageError);     // a number key
+  EXPECT_THROW(apply_override(doc, "/no/such/key=word", &reg()), UsageError);  // undeclared
+  EXPECT_THROW(apply_override(doc, "/sets/fluid/blocks/0/min/0=x", &reg()), UsageError);
+}
+
+// The kernel is the scene's (/kernel); its older place under the SPH module is moved there.
+TEST(Config, KernelUnderItsOlderNameMovesToTheScene) {
+  Json doc = load_shipped("dam_break.json");
+  apply_override(doc, "/modules/sph/wcsph/kernel=\"cubic_spline\"");
+  Json r = resolve_config(doc, reg());
+  EXPECT_EQ(r["kernel"], "cubic_spline");
+  EXPECT_FALSE(r["modules"]["sph"]["wcsph"].contains("kernel"));
+  EXPECT_EQ(resolve_config(load_shipped("dam_break.json"), reg())["kernel"], "wendland_c2");
+  apply_override(doc, "/kernel=\"wendland_c2\"");
+  try {
+    resolve_config(doc, reg());
+    FAIL() << "two kernels accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.where(), "/modules/sph/wcsph/kernel");
+  }
+}
+
 TEST(Config, ResolvedConfigHasDefaultsAndTheInputShape) {
   const Json raw = load_shipped("ballistic.json");
   const Json r = resolve_config(raw, reg());

@@ -8,9 +8,9 @@
 #include <map>
 #include <numbers>
 
+#include "engine/kernels.hpp"
 #include "engine/simulation.hpp"
 #include "modules/coupling/darcy.hpp"
-#include "modules/sph/kernels.hpp"
 #include "test_support.hpp"
 
 namespace upm::test {
@@ -94,13 +94,14 @@ Relaxation relax(double beta_dt, const std::string& scheme) {
   const double dx = 0.01, dt = 1e-4, v0 = 1e-3, rho_s = 2100;
   const double K = g * dt / beta_dt;
   Json doc = base_scene(dx, {-1.0, -1.0}, {1.0, 1.0}, 1.0, dt);
+  doc["kernel"] = "cubic_spline";  // lambda below takes its W(0)
   doc["sets"]["fluid"] = {{"density", 1000.0},
                           {"points", {{{"position", {0.0, 0.0}}, {"velocity", {v0, 0.0}}}}}};
   doc["sets"]["grains"] = {{"density", rho_s}, {"points", {{{"position", {0.0, 0.0}}}}}};
   doc["modules"]["coupling"]["darcy"] = {{"permeability", K}, {"scheme", scheme}};
   const double beta = g / K;
   const double mf = 1000 * dx * dx, mp = rho_s * dx * dx;
-  const double lambda = beta * dx * dx * sph::CubicSpline<2>(1.3 * dx).W(0) * (1 + mf / mp);
+  const double lambda = beta * dx * dx * CubicSpline<2>(1.3 * dx).W(0) * (1 + mf / mp);
   doc["time"]["end"] = std::max(8.0 / lambda, 40 * dt) + 0.5 * dt;
   doc["output"]["interval"] = doc["time"]["end"];
   const Registry& reg = registry();
@@ -162,6 +163,7 @@ Seepage seep(double beta_dt, double dt, const std::string& scheme, double eta = 
   const double dx = 0.01, i = 0.5, dt_ref = 1e-4;
   const double K = g * eta * dt_ref / beta_dt;
   Json doc = base_scene(dx, {-0.1, -0.1}, {0.5, 0.5}, 300 * dt_ref, dt);
+  doc["kernel"] = "cubic_spline";  // its lattice sum S_F at h/dx = 1.3 is 1 within 1 % (below)
   doc["sets"]["box"] = {{"density", 2100.0},
                         {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.4, 0.4}}}}},
                         {"rigid", {{"translation", "none"}, {"rotation", false}}}};

@@ -5,7 +5,7 @@
 
 #include "dam_break.hpp"
 #include "engine/geometry.hpp"
-#include "modules/sph/kernels.hpp"
+#include "engine/kernels.hpp"
 
 namespace upm::test {
 namespace {
@@ -50,22 +50,22 @@ void check_kernel() {
 }
 
 TEST(Kernel, CubicSpline2D) {
-  check_kernel<2, sph::CubicSpline<2>>();
+  check_kernel<2, CubicSpline<2>>();
 }
 TEST(Kernel, CubicSpline3D) {
-  check_kernel<3, sph::CubicSpline<3>>();
+  check_kernel<3, CubicSpline<3>>();
 }
 TEST(Kernel, WendlandC2_2D) {
-  check_kernel<2, sph::WendlandC2<2>>();
+  check_kernel<2, WendlandC2<2>>();
 }
 TEST(Kernel, WendlandC2_3D) {
-  check_kernel<3, sph::WendlandC2<3>>();
+  check_kernel<3, WendlandC2<3>>();
 }
 
 TEST(Kernel, PaperNormalisation) {
   const double h = 0.3;
-  EXPECT_DOUBLE_EQ(sph::CubicSpline<2>(h).W(0), 10.0 / (7.0 * M_PI * h * h));
-  EXPECT_DOUBLE_EQ(sph::CubicSpline<3>(h).W(0), 1.0 / (M_PI * h * h * h));
+  EXPECT_DOUBLE_EQ(CubicSpline<2>(h).W(0), 10.0 / (7.0 * M_PI * h * h));
+  EXPECT_DOUBLE_EQ(CubicSpline<3>(h).W(0), 1.0 / (M_PI * h * h * h));
 }
 
 TEST(Hydrostatic, PressureMatchesRhoGDepthAfterSettling) {
@@ -351,7 +351,7 @@ TEST(Pairing, CubicSplineIsStoppedWendlandStaysApart) {
   auto make = [&](const std::string& kernel) {
     Json doc = load_shipped("hydrostatic.json");
     apply_override(doc, "/time/end=2");
-    apply_override(doc, "/modules/sph/wcsph/kernel=\"" + kernel + "\"");
+    apply_override(doc, "/kernel=\"" + kernel + "\"");
     return build_scene<2>(resolve_config(doc, reg), reg);
   };
   Simulation<2> cubic(make("cubic_spline"), {});

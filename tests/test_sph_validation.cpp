@@ -62,7 +62,7 @@ TEST(DamBreakValidation, OptionStudy) {
       {"Molteni-Colagrossi diffusion", {"/modules/sph/wcsph/density_diffusion=\"molteni\""}},
       {"no density diffusion", {"/modules/sph/wcsph/density_diffusion=\"none\""}},
       {"cubic spline (the paper's)",
-       {"/modules/sph/wcsph/kernel=\"cubic_spline\"", "/modules/sph/wcsph/max_paired_fraction=1"}},
+       {"/kernel=\"cubic_spline\"", "/modules/sph/wcsph/max_paired_fraction=1"}},
   };
   for (const auto& [name, overrides] : variants) {
     try {

@@ -196,12 +196,12 @@ def sweep_pairing(R):
     for kernel in ["cubic_spline", "wendland_c2"]:
         for hdx in [1.0, 1.3, 1.6, 2.0, 2.3, 2.6]:
             R.run("pairing", "hydrostatic.json", kernel, "h / dx", hdx,
-                  base + [f"/h_over_dx={hdx}", f'/modules/sph/wcsph/kernel="{kernel}"',
+                  base + [f"/h_over_dx={hdx}", f'/kernel="{kernel}"',
                           f"/sets/walls/layers={math.ceil(2 * hdx - 1e-9)}",
                           "/modules/sph/wcsph/max_paired_fraction=1"], paired, 0.01)
     # The run-time pairing guard at its default (10 % of the particles paired).
     R.run("pairing", "hydrostatic.json", "cubic_spline, pairing guard on", "h / dx", 1.3,
-          base + ['/modules/sph/wcsph/kernel="cubic_spline"'], paired, 0.01)
+          base + ['/kernel="cubic_spline"'], paired, 0.01)
 
 
 def sweep_mach(R):

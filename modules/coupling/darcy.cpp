@@ -10,9 +10,9 @@
 
 #include "engine/errors.hpp"
 #include "engine/integrator.hpp"
+#include "engine/kernels.hpp"
 #include "engine/reduce.hpp"
 #include "engine/scene.hpp"
-#include "modules/sph/kernels.hpp"
 
 namespace upm::coupling {
 
@@ -103,8 +103,7 @@ Darcy<D>::Darcy(const Json& p, const Json& scene) {
     throw ConfigError(std::string(kPtr) + "/buoyancy",
                       "the buoyancy term needs the fluid "
                       "pressure: enable /modules/sph/wcsph");
-  if (scene["modules"].contains("sph") && scene["modules"]["sph"].contains("wcsph"))
-    wendland_ = scene["modules"]["sph"]["wcsph"].value("kernel", "cubic_spline") == "wendland_c2";
+  kernel_ = kernel_kind(scene);
 }
 
 template <int D>
@@ -337,10 +336,7 @@ void Darcy<D>::buoyancy(const Kernel& W) {
 template <int D>
 void Darcy<D>::compute(Scene<D>& sc) {
   if (buoyancy_ && !pressure_) pressure_ = &fluid_->template get<double>("pressure");
-  if (wendland_)
-    build_pairs(sc, sph::WendlandC2<D>(h_));
-  else
-    build_pairs(sc, sph::CubicSpline<D>(h_));
+  with_kernel<D>(kernel_, h_, [&](const auto& kernel) { build_pairs(sc, kernel); });
   if (!implicit_ || buoyancy_) {
     std::fill(fluid_acc_->begin(), fluid_acc_->end(), V::Zero());
     for (auto& S : solids_)
@@ -348,10 +344,7 @@ void Darcy<D>::compute(Scene<D>& sc) {
   }
   if (!implicit_) explicit_forces(sc.dt);
   if (buoyancy_) {
-    if (wendland_)
-      buoyancy(sph::WendlandC2<D>(h_));
-    else
-      buoyancy(sph::CubicSpline<D>(h_));
+    with_kernel<D>(kernel_, h_, [&](const auto& kernel) { buoyancy(kernel); });
   }
 }
 

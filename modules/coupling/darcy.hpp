@@ -44,7 +44,7 @@
 //   (V_F = m_F / rho_F). Use it only for a body whose pores are filled with the fluid particles
 //   that share its space; for a dry or low-permeability body the water's pressure already reaches
 //   it through the drag (the fluid cannot enter, so it pushes), and the term would count it twice.
-// Kernel: the SPH module's (sph/wcsph /kernel), else the cubic spline; support 2h.
+// Kernel: the scene's (/kernel), the one the SPH fluid uses; support 2h.
 //
 // Parameters (/modules/coupling/darcy): permeability K [m/s], eta [-], scheme, buoyancy,
 //   tolerance [-], max_iterations.
@@ -60,6 +60,7 @@
 
 #include <Eigen/Core>
 
+#include "engine/kernels.hpp"
 #include "engine/module.hpp"
 #include "engine/particles.hpp"
 
@@ -149,7 +150,8 @@ class Darcy final : public Module<D> {
   // Parameters.
   double K_, eta_, beta_, tol_;
   int max_iter_;
-  bool implicit_ = true, buoyancy_ = false, wendland_ = false;
+  bool implicit_ = true, buoyancy_ = false;
+  KernelKind kernel_ = KernelKind::WendlandC2;
   double h_;
   // Handles.
   ParticleSet<D>* fluid_ = nullptr;

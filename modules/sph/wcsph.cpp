@@ -9,9 +9,9 @@
 #include <sstream>
 
 #include "engine/errors.hpp"
+#include "engine/kernels.hpp"
 #include "engine/reduce.hpp"
 #include "engine/scene.hpp"
-#include "modules/sph/kernels.hpp"
 
 namespace upm::sph {
 
@@ -47,10 +47,9 @@ template <int D>
 Json WcSph<D>::parameters(int) {
   return schema::object(
       "weakly-compressible SPH water",
-      {{"kernel", schema::string("smoothing kernel (support 2h): wendland_c2 by default; the "
-                                 "paper's cubic_spline (Eq. 4) pairs particles at h/dx = 1.3 "
-                                 "within a second of flow (docs/stability.md)",
-                                 "wendland_c2", {"cubic_spline", "wendland_c2"})},
+      {{"kernel", schema::string("the scene's /kernel under its older name: a config that sets it "
+                                 "here has it moved to /kernel (giving both is an error)",
+                                 std::nullopt, {"cubic_spline", "wendland_c2"})},
        {"c0", schema::number({.doc = "speed of sound; default 10 max(v_expected, sqrt(g H))",
                               .unit = "m/s",
                               .gt = 0.0})},
@@ -99,7 +98,7 @@ Json WcSph<D>::parameters(int) {
 
 template <int D>
 WcSph<D>::WcSph(const Json& p, const Json& scene) {
-  kernel_ = p["kernel"] == "wendland_c2" ? KernelKind::WendlandC2 : KernelKind::CubicSpline;
+  kernel_ = kernel_kind(scene);
   diffusion_ = p["density_diffusion"] == "none"      ? Diffusion::None
                : p["density_diffusion"] == "molteni" ? Diffusion::Molteni
                                                      : Diffusion::Fourtakas;
@@ -268,10 +267,7 @@ void WcSph<D>::prepass(Scene<D>& sc) {
     throw e;
   }
   if (!walls_) return;
-  if (kernel_ == KernelKind::WendlandC2)
-    wall_pressure(sc, WendlandC2<D>(h_));
-  else
-    wall_pressure(sc, CubicSpline<D>(h_));
+  with_kernel<D>(kernel_, h_, [&](const auto& kernel) { wall_pressure(sc, kernel); });
 }
 
 template <int D>
@@ -311,10 +307,7 @@ void WcSph<D>::wall_pressure(Scene<D>& sc, const Kernel& kernel) {
 
 template <int D>
 void WcSph<D>::compute(Scene<D>& sc) {
-  if (kernel_ == KernelKind::WendlandC2)
-    interact(sc, WendlandC2<D>(h_));
-  else
-    interact(sc, CubicSpline<D>(h_));
+  with_kernel<D>(kernel_, h_, [&](const auto& kernel) { interact(sc, kernel); });
 }
 
 template <int D>
@@ -503,7 +496,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
        << "(above " << kPtr << "/max_paired_fraction = " << max_paired_
        << "): the pairing instability"
        << (kernel_ == KernelKind::CubicSpline ? " of the cubic spline kernel" : "")
-       << " (docs/stability.md); use " << kPtr << "/kernel = \"wendland_c2\""
+       << " (docs/stability.md); use /kernel = \"wendland_c2\""
        << (kernel_ == KernelKind::WendlandC2 ? " with a larger /h_over_dx" : "");
     RunError e("sph/wcsph", -1, os.str());
     e.set = "fluid";
@@ -540,7 +533,7 @@ Json WcSph<D>::info() const {
           {"fluid_height_m", H_},
           {"expected_max_velocity_m_per_s", v_expected_},
           {"h_m", h_},
-          {"kernel", kernel_ == KernelKind::WendlandC2 ? "wendland_c2" : "cubic_spline"},
+          {"kernel", kernel_name(kernel_)},
           {"max_mach", mach_max_},
           {"max_paired_fraction", paired_max_},
           {"density_diffusion", diffusion_ == Diffusion::None      ? "none"

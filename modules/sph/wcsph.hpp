@@ -49,12 +49,12 @@
 #include <string>
 #include <vector>
 
+#include "engine/kernels.hpp"
 #include "engine/module.hpp"
 #include "engine/particles.hpp"
 
 namespace upm::sph {
 
-enum class KernelKind { CubicSpline, WendlandC2 };
 enum class Diffusion { None, Fourtakas, Molteni };
 
 template <int D>

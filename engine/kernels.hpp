@@ -1,4 +1,6 @@
-// SPH smoothing kernels with support 2h.
+// SPH smoothing kernels with support 2h, and the scene's choice of one (/kernel). Shared numerics:
+// every module that sums over a kernel (the SPH fluid, the Darcy coupling) takes the scene's kernel
+// from here, so they always agree.
 //
 // CubicSpline: Monaghan & Lattanzio (1985), the paper's Eq. 4, alpha_D = 10/(7 pi h^2) in 2D and
 //   1/(pi h^3) in 3D.
@@ -10,8 +12,11 @@
 
 #include <cmath>
 #include <numbers>
+#include <string>
 
-namespace upm::sph {
+#include "engine/schema.hpp"
+
+namespace upm {
 
 template <int D>
 class CubicSpline {
@@ -72,4 +77,24 @@ class WendlandC2 {
   double h_, inv_h_, alpha_;
 };
 
-}  // namespace upm::sph
+enum class KernelKind { CubicSpline, WendlandC2 };
+
+// The scene's kernel: /kernel of a resolved config.
+inline KernelKind kernel_kind(const schema::Json& scene) {
+  return scene.at("kernel").get<std::string>() == "cubic_spline" ? KernelKind::CubicSpline
+                                                                 : KernelKind::WendlandC2;
+}
+
+inline const char* kernel_name(KernelKind k) {
+  return k == KernelKind::CubicSpline ? "cubic_spline" : "wendland_c2";
+}
+
+// Calls f(kernel) with the kernel object of `kind` and smoothing length h: the one place where the
+// run-time choice becomes a compile-time kernel type, so the pair loops inline W and F.
+template <int D, class F>
+decltype(auto) with_kernel(KernelKind kind, double h, F&& f) {
+  if (kind == KernelKind::WendlandC2) return f(WendlandC2<D>(h));
+  return f(CubicSpline<D>(h));
+}
+
+}  // namespace upm
