@@ -374,6 +374,63 @@ TEST(RollingFriction, DeceleratesAtTheConstantTorqueRate) {
 namespace upm::test {
 namespace {
 
+// 3D rolling resistance acts on the rolling part of the relative spin only: a sphere resting on the
+// floor and spinning about the contact normal (twist) keeps its spin, which rolling resistance
+// about every axis would stop within 0.4 R w0 / (mu_r g) = 0.02 s; spinning about a horizontal axis
+// it is slowed down.
+TEST(RollingFriction, Twist3DIsNotResisted) {
+  const double R = 0.005, g = 9.81, mu_r = 0.1, w0 = 10.0, end = 0.05;
+  auto spin_after = [&](const Vec<3>& axis) {
+    Json pts = Json::array({{{"position", {0.0, 0.0, 0.9999 * R}}}});
+    Json doc = grain_scene(3, R, 0.5, 0.5, pts, end, -g);
+    for (auto& it : doc["modules"]["dem"]["hertz_mindlin"]["interactions"])
+      it["rolling_friction"] = mu_r;
+    auto sim = make_sim<3>(doc);
+    auto& grains = *sim->scene().find("grains");
+    (*grains.angular_velocity)[0] = w0 * axis;
+    sim->run();
+    return Vec<3>((*grains.angular_velocity)[0]);
+  };
+  const Vec<3> twist = spin_after(Vec<3>(0, 0, 1));
+  EXPECT_NEAR(twist.z(), w0, 1e-9 * w0);
+  EXPECT_NEAR(twist.head<2>().norm(), 0.0, 1e-9 * w0);
+  const Vec<3> rolling = spin_after(Vec<3>(1, 0, 0));
+  EXPECT_LT(std::abs(rolling.x()), 0.5 * w0) << rolling.transpose();
+}
+
+// A particle with more contacts than the history table holds stops the run, naming it; a packing
+// within it reports its largest count.
+TEST(DemGuards, ContactsBeyondTheTableStopTheRunAndTheLargestCountIsReported) {
+  const double R = 0.005;
+  // A centre disc with 11 discs on a ring at 1.1 R (overlapping it by 0.9 R each): 11 contacts
+  // (and those of the ring with each other) beyond the 10 of the 2D table.
+  Json pts = Json::array({{{"position", {0.0, 0.1}}}});
+  for (int k = 0; k < 11; ++k) {
+    const double a = 2 * std::numbers::pi * k / 11;
+    pts.push_back({{"position", {1.1 * R * std::cos(a), 0.1 + 1.1 * R * std::sin(a)}}});
+  }
+  Json doc = grain_scene(2, R, 0.3, 0.5, pts, 0.01, 0.0);
+  doc["modules"]["dem"]["hertz_mindlin"]["max_overlap"] = 1.0;  // not the overlap guard
+  auto sim = make_sim<2>(doc);
+  try {
+    sim->run();
+    FAIL() << "no error";
+  } catch (const RunError& e) {
+    EXPECT_EQ(e.module(), "dem/hertz_mindlin");
+    EXPECT_EQ(e.particle(), 0);
+    EXPECT_EQ(e.set, "grains");
+    EXPECT_NE(std::string(e.what()).find("touches 11"), std::string::npos) << e.what();
+  }
+  // Three discs in a row, just touching: the middle one has 2 contacts.
+  Json row = Json::array({{{"position", {-1.999 * R, 0.1}}},
+                          {{"position", {0.0, 0.1}}},
+                          {{"position", {1.999 * R, 0.1}}}});
+  auto ok = make_sim<2>(grain_scene(2, R, 0.3, 0.5, row, 1e-4, 0.0));
+  const Json summary = ok->run().summary;
+  EXPECT_EQ(summary["max_contacts_per_particle"], 2) << summary.dump();
+  EXPECT_EQ(summary["modules"]["dem/hertz_mindlin"]["contact_table_capacity"], 10);
+}
+
 // 3D: a rotating clump (4 x 4 x 2 grains) slides flat down a tilted floor at g (sin a - mu cos a),
 // and a free spinning clump keeps its angular momentum and shape.
 TEST(Clump3D, SlidesOnAnInclineWithRotationFree) {

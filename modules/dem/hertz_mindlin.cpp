@@ -149,7 +149,7 @@ Json HertzMindlin<D>::parameters(int) {
 }
 
 template <int D>
-HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
+HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) {
   dx_ = scene["spacing"].get<double>();
   radius_ = 0.5 * dx_;
   thickness_ = D == 2 ? dx_ : 1.0;
@@ -169,15 +169,15 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
   if (solid_names_.empty())
     throw ConfigError(kPtr, "no solid particle set (slide, box, grains) for the DEM");
   // Materials: the solid sets in order, then the walls.
-  std::vector<Material> mats;
   for (const auto& name : solid_names_) {
     const Json& m = p["materials"][name];
-    Material mat{m["youngs_modulus"].get<double>(), m["poisson"].get<double>(), 0, false};
+    Material mat{m["youngs_modulus"].get<double>(), m["poisson"].get<double>(), 0, false,
+                 m["mass"] == "sphere"};
     mat.G = mat.E / (2 * (1 + mat.nu));
-    if (D == 2 && m["mass"] == "sphere")
+    if (D == 2 && mat.sphere_mass)
       throw ConfigError(std::string(kPtr) + "/materials/" + name + "/mass",
                         "\"sphere\" masses are 3D only; a 2D particle is its dx x dx cell");
-    mats.push_back(mat);
+    materials_.push_back(mat);
   }
   Material wall{0, 0, 0, true};
   if (p["materials"].contains("walls")) {
@@ -192,8 +192,8 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
       wall.G = wall.E / (2 * (1 + wall.nu));
     }
   }
-  mats.push_back(wall);
-  n_mat_ = mats.size();
+  materials_.push_back(wall);
+  n_mat_ = materials_.size();
   laws_.assign(n_mat_ * n_mat_, PairLaw{});
   std::vector<bool> given(n_mat_ * n_mat_, false);
   auto index_of = [&](const std::string& name, const std::string& ptr) -> std::size_t {
@@ -208,7 +208,7 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) : params_(p) {
     const std::size_t a = index_of(it["sets"][0], ptr + "/sets/0");
     const std::size_t b = index_of(it["sets"][1], ptr + "/sets/1");
     if (a == n_mat_ - 1 && b == n_mat_ - 1) throw ConfigError(ptr + "/sets", "walls with walls");
-    const Material &ma = mats[a], &mb = mats[b];
+    const Material &ma = materials_[a], &mb = materials_[b];
     PairLaw law;
     law.E_star = 1.0 / ((ma.rigid ? 0 : (1 - ma.nu * ma.nu) / ma.E) +
                         (mb.rigid ? 0 : (1 - mb.nu * mb.nu) / mb.E));
@@ -356,18 +356,14 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     SolidSet ss;
     ss.set = s;
     ss.scene_index = sc.index_of(*s);
-    ss.material = {};
-    const Json& m = params_["materials"][solid_names_[k]];
-    ss.material.E = m["youngs_modulus"].get<double>();
-    ss.material.nu = m["poisson"].get<double>();
-    ss.material.G = ss.material.E / (2 * (1 + ss.material.nu));
+    ss.material = materials_[k];
     ss.acc = &s->template add<V>("dem_acceleration", false);
     s->acceleration_sources.push_back(ss.acc);
     s->add_rotation();
     ss.contacts = &s->template add<ContactList<D>>("contacts", false);
     auto& inertia = s->template add<double>("inertia", false);  // (2/5) m r^2, for rigid bodies
     ss.mass_factor = thickness_;
-    if (D == 3 && m["mass"] == "sphere")
+    if (D == 3 && ss.material.sphere_mass)
       for (std::size_t i = 0; i < s->size(); ++i)
         s->mass()[i] *= std::numbers::pi / 6.0;
     // Rayleigh time with the particle's effective density (its contact mass over the sphere).
@@ -421,6 +417,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
     A.elastic.resize(n);
     A.deepest.resize(n);
     A.deepest_key.resize(n);
+    A.found.resize(n);
     const std::size_t wall_mat = n_mat_ - 1;
 
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& rg) {
@@ -431,6 +428,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
         R torque = R::Zero();
         double elastic = 0, deepest = 0;
         std::int64_t deepest_key = 0;
+        int found = 0;
         ContactList<D>& out = A.next[i];
         out.count = 0;
         const ContactList<D>& prev = old[i];
@@ -467,11 +465,12 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
             ft *= ftn > 0 ? limit / ftn : 0.0;
             xi = st > 0 ? V(-ft / st) : V::Zero();
           }
-          if (out.count < ContactList<D>::kCapacity) {
+          if (out.count < ContactList<D>::kCapacity) {  // beyond it the run stops (below)
             out.key[out.count] = key;
             out.xi[out.count] = xi;
             ++out.count;
           }
+          ++found;
           force += fn * nrm + ft;
           if constexpr (D == 2)
             torque[0] += -r * (nrm.x() * ft.y() - nrm.y() * ft.x());
@@ -479,10 +478,14 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
             torque += -r * nrm.cross(ft);
           const double mu_r = held ? std::max(law.rolling, law.held_friction) : law.rolling;
           if (mu_r > 0) {  // rolling resistance, never reversing the relative spin
-            const double spin_norm = spin.norm();
-            if (spin_norm > 0) {
-              const double cap = inertia_factor * m_star * spin_norm / std::max(dt, 1e-300);
-              torque -= std::min(mu_r * r_star * fn, cap) * spin / spin_norm;
+            // Rolling is the relative spin about axes in the contact plane; the spin about the
+            // normal (twist) rolls nothing and is left alone. In 2D all spin is in-plane rolling.
+            R roll = spin;
+            if constexpr (D == 3) roll -= roll.dot(nrm) * nrm;
+            const double roll_norm = roll.norm();
+            if (roll_norm > 0) {
+              const double cap = inertia_factor * m_star * roll_norm / std::max(dt, 1e-300);
+              torque -= std::min(mu_r * r_star * fn, cap) * roll / roll_norm;
             }
           }
           elastic += share * (0.4 * kn * delta * delta + 0.5 * st * xi.squaredNorm());
@@ -577,6 +580,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
         A.elastic[i] = elastic / thickness_;
         A.deepest[i] = deepest;
         A.deepest_key[i] = deepest_key;
+        A.found[i] = found;
       }
       contacts.fetch_add(local_contacts, std::memory_order_relaxed);
     });
@@ -590,6 +594,29 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
   if (sc.dt > 0 && particles > 0) {
     contact_sum_ += static_cast<double>(contacts.load()) / static_cast<double>(particles);
     ++evaluations_;
+  }
+  // The most contacts one particle has (the lowest id among equals, so the message does not depend
+  // on the memory order); beyond the history table's capacity the run stops.
+  int most = 0;
+  Id most_id = -1;
+  const SolidSet* most_set = nullptr;
+  for (const auto& A : solids_)
+    for (std::size_t i = 0; i < A.set->size(); ++i) {
+      const Id id = A.set->id()[i];
+      if (A.found[i] > most || (A.found[i] == most && most_set == &A && id < most_id))
+        most = A.found[i], most_id = id, most_set = &A;
+    }
+  max_contacts_ = std::max(max_contacts_, most);
+  if (most > ContactList<D>::kCapacity) {
+    std::ostringstream os;
+    os << "the particle touches " << most << " particles and walls at once, more than the contact "
+       << "history table holds (" << ContactList<D>::kCapacity << " in " << D
+       << "D; a dense packing of equal particles has " << (D == 2 ? 6 : 12)
+       << "): the overlaps are far too deep for the contact law; reduce /time/cfl, stiffen the "
+          "material or lower /modules/dem/hertz_mindlin/max_overlap to stop earlier";
+    RunError e("dem/hertz_mindlin", most_id, os.str());
+    e.set = most_set->set->name();
+    throw e;
   }
   if (overlap) {
     // Name the deepest pair.
@@ -666,18 +693,28 @@ Json HertzMindlin<D>::info() const {
   return {{"radius_m", radius_},
           {"rayleigh_time_s", tr},
           {"contacts_per_particle", evaluations_ ? contact_sum_ / evaluations_ : 0.0},
+          {"max_contacts_per_particle", max_contacts_},
+          {"contact_table_capacity", ContactList<D>::kCapacity},
           {"pairs", laws}};
 }
 
 template <int D>
 Json HertzMindlin<D>::save_state() const {
-  return {{"contact_sum", contact_sum_}, {"evaluations", evaluations_}};
+  return {{"contact_sum", contact_sum_},
+          {"evaluations", evaluations_},
+          {"max_contacts", max_contacts_}};
+}
+
+template <int D>
+Json HertzMindlin<D>::summary() const {
+  return {{"max_contacts_per_particle", max_contacts_}};
 }
 
 template <int D>
 void HertzMindlin<D>::load_state(const Json& s) {
   contact_sum_ = s.at("contact_sum").get<double>();
   evaluations_ = s.at("evaluations").get<long long>();
+  max_contacts_ = s.value("max_contacts", 0);  // (absent in checkpoints from before it)
 }
 
 template class HertzMindlin<2>;

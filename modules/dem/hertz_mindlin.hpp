@@ -59,6 +59,9 @@ double restitution_for_beta(double beta);
 
 template <int D>
 struct ContactList {
+  // Room for a dense packing's contacts and some walls (a disc touches at most 6 equal discs, a
+  // sphere 12). A particle with more contacts than this stops the run (their tangential history
+  // would be lost): it only happens when overlaps are far beyond the contact law's range.
   static constexpr int kCapacity = D == 2 ? 10 : 18;
   std::array<std::int64_t, kCapacity> key;
   std::array<Vec<D>, kCapacity> xi;
@@ -68,6 +71,7 @@ struct ContactList {
 struct Material {
   double E = 0, nu = 0, G = 0;
   bool rigid = false;
+  bool sphere_mass = false;  // 3D: the particle's mass is its sphere's, not its dx^3 cell's
 };
 
 struct PairLaw {
@@ -91,6 +95,7 @@ class HertzMindlin final : public Module<D> {
   void dt_limits(std::vector<DtLimit>& out) const override;
   double stored_energy(const Scene<D>& sc) const override;
   schema::Json info() const override;
+  schema::Json summary() const override;
   schema::Json save_state() const override;
   void load_state(const schema::Json& s) override;
 
@@ -115,13 +120,14 @@ class HertzMindlin final : public Module<D> {
     std::vector<double> elastic;       // per-particle share of the elastic energy
     std::vector<double> deepest;       // each particle's deepest overlap, and with whom
     std::vector<std::int64_t> deepest_key;
-    double mass_factor;  // mass used by the contact law / stored mass (dx in 2D, 1 in 3D)
+    std::vector<int> found;  // each particle's contacts this evaluation
+    double mass_factor;      // mass used by the contact law / stored mass (dx in 2D, 1 in 3D)
     double t_rayleigh;
   };
   const PairLaw& law(std::size_t a, std::size_t b) const { return laws_[a * n_mat_ + b]; }
   double rigid_factor(const ParticleSet<D>& s) const;
 
-  schema::Json params_;
+  std::vector<Material> materials_;  // the solid sets in solid_names_ order, then the walls
   double dx_, radius_, max_overlap_, thickness_, release_time_ = 0;
   double settling_damping_ = 0;
   std::vector<std::string> solid_names_;
@@ -135,6 +141,7 @@ class HertzMindlin final : public Module<D> {
   // Statistics.
   double contact_sum_ = 0;
   long long evaluations_ = 0;
+  int max_contacts_ = 0;  // the most contacts one particle had, over the run
 };
 
 }  // namespace upm::dem

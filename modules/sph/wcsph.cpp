@@ -181,7 +181,7 @@ void WcSph<D>::setup(Scene<D>& sc) {
   B_ = rho0_ * c0_ * c0_ / gamma_;
   // At rest the deepest water is compressed by (1 + rho0 g H / B)^(1/gamma) - 1: above the
   // density limit the run would stop at its first step; say so now, with the c0 that is needed.
-  const double rest = std::pow(1.0 + rho0_ * gmag * H_ / B_, 1.0 / gamma_) - 1.0;
+  const double rest = density_at(rho0_ * gmag * H_) / rho0_ - 1.0;
   if (!(rest < density_limit_)) {
     const double need =
         std::sqrt(gamma_ * gmag * H_ / (std::pow(1.0 + density_limit_, gamma_) - 1.0));
@@ -195,7 +195,7 @@ void WcSph<D>::setup(Scene<D>& sc) {
   for (std::size_t i = 0; i < n; ++i) {
     const double top = level_given_ ? level_ : surface[column(x[i])];
     const double p = gmag > 0 ? rho0_ * gmag * std::max(0.0, top - x[i][D - 1]) : 0.0;
-    const double rho = rho0_ * std::pow(1.0 + p / B_, 1.0 / gamma_);
+    const double rho = density_at(p);
     fluid_->density()[i] = rho;
     fluid_->mass()[i] = rho * std::pow(dx_, D);
     (*pressure_)[i] = p;
@@ -298,7 +298,7 @@ void WcSph<D>::wall_pressure(Scene<D>& sc, const Kernel& kernel) {
       // Adami et al. (2012), Eq. 27, static wall (a_w = 0); no suction at the wall.
       const double pressure = sum_w > 0 ? std::max(0.0, (sum_pw + g_.dot(sum_rx)) / sum_w) : 0.0;
       pw[w] = pressure;
-      rhow[w] = rho0_ * std::pow(1.0 + pressure / B_, 1.0 / gamma_);
+      rhow[w] = density_at(pressure);
       wall_p_rho2_[w] = pressure / (rhow[w] * rhow[w]);
       wall_mass_[w] = rhow[w] * vol;
     }
@@ -328,7 +328,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   const double close2 = 0.25 * dx_ * dx_;
   const double alpha = alpha_;
   const V g = g_;
-  const Neighbour* pk = pack_.data();
+  const PairRecord* pk = pack_.data();
 
   // Blocks of kBlock ranks (a constant: the blocks, and with them every sum, do not depend on the
   // thread count). A block's buffer covers its ranks and those its half stencils reach beyond it.
@@ -374,7 +374,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
             std::uint32_t close = 0;
             for (std::size_t k = 0; k < nbr.size; ++k) {
               const Index j = nbr.j[k];
-              const Neighbour& q = pk[j];
+              const PairRecord& q = pk[j];
               const double r2 = nbr.r2[k];
               const V dx = xi - q.x;
               const std::uint32_t cl = r2 < close2;

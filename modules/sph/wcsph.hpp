@@ -45,6 +45,7 @@
 //   floor, pre-pass), sph_acceleration, drho; walls pressure and density.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -82,6 +83,8 @@ class WcSph final : public Module<D> {
   double rho0() const { return rho0_; }
 
  private:
+  // The Tait equation of state inverted: the density at pressure p, rho0 (1 + p / B)^(1/gamma).
+  double density_at(double p) const { return rho0_ * std::pow(1.0 + p / B_, 1.0 / gamma_); }
   template <class Kernel>
   void interact(Scene<D>& sc, const Kernel& kernel);
   template <class Kernel>
@@ -110,11 +113,11 @@ class WcSph final : public Module<D> {
   // What the pair loop reads of a fluid particle, one record per particle (72 bytes in 2D, 88 in
   // 3D) behind one base register instead of seven arrays; written by the pre-pass in rank order
   // (the neighbour grid's (cell, id) order), so neighbours are near in memory between reorders.
-  struct Neighbour {
+  struct PairRecord {
     V x, v;
     double m, rho, p_rho2, sound, vol;
   };
-  std::vector<Neighbour> pack_;
+  std::vector<PairRecord> pack_;
   // The pair loop takes each pair once and adds its reaction to the other particle. The ranks are
   // cut into blocks of fixed length (not by thread), each summing into its own buffer over its
   // ranks and the ranks after them that its half stencils reach; each particle's sum is then its
