@@ -29,7 +29,7 @@ Json parse_config_text(const std::string& text, const std::string& source) {
     throw ConfigError(source + ":" + std::to_string(line) + ":" + std::to_string(col),
                       "malformed JSON: " + what + " (configs are plain JSON: no comments, no " +
                           "trailing commas; put explanations in a \"notes\" field)");
-  } catch (const Json::exception& e) {  // e.g. a number too large for a double (found by fuzzing)
+  } catch (const Json::exception& e) {  // e.g. a number too large for a double
     std::string what = e.what();
     const auto pos = what.find("] ");
     if (pos != std::string::npos) what = what.substr(pos + 2);

@@ -468,8 +468,8 @@ RunReport Simulation<D>::run() {
         while (static_cast<double>(st_.k_checkpoint) * sc.checkpoint_interval <= sc.time)
           ++st_.k_checkpoint;
       }
-      // The whole run's wall time, as the steps and the time are the whole run's (a resumed run
-      // showed its own seconds against all steps: rates 10^4 x too high, an ETA of seconds).
+      // The whole run's wall time, as the steps and the time are the whole run's (a resumed run's
+      // own seconds against all its steps would give a rate far too high and an ETA of seconds).
       progress(st_.wall_before + seconds_since(wall0), false);
     }
   } catch (RunError& e) {

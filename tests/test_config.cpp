@@ -141,7 +141,7 @@ TEST(Config, MalformedJsonGivesFileLineAndColumn) {
   EXPECT_THROW(parse_config_text("{ // a comment\n}", "c.json"), ConfigError);
 }
 
-// Found by the fuzzer: a number beyond double range is a config error, not a crash.
+// A number beyond double range is a config error, not a crash.
 TEST(Config, NumberOutOfRangeIsAConfigError) {
   try {
     parse_config_text("{\"spacing\": 1111000000000099510841E100000}", "big.json");

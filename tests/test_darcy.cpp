@@ -202,7 +202,7 @@ TEST(DarcySeepage, SteadyVelocityIsDarcysLawAtAnyBetaDt) {
     ASSERT_TRUE(a.error.empty()) << a.error;
     std::printf("seepage beta dt %g: max deviation from K i / (eta S) %.3g, mean S %.4f\n", bdt,
                 a.worst, a.s_mean);
-    EXPECT_LT(a.worst, 0.01) << "beta dt = " << bdt;  // the 1 %
+    EXPECT_LT(a.worst, 0.01) << "beta dt = " << bdt;  // the required 1 %
     EXPECT_NEAR(a.s_mean, 1.0, 0.01);  // inside a lattice of solids, S_F ~ 1: v ~ K i
     // Independent of dt: a quarter of the step gives the same steady velocity.
     const Seepage b = seep(bdt, 0.25e-4, "implicit");
@@ -374,7 +374,7 @@ TEST(DarcyFloating, LowPermeabilityClumpFloatsAtItsArchimedesDraft) {
       "speed %.3g m/s\n",
       f.draft_start, f.draft_mean, f.draft_expected,
       100 * (f.draft_mean - f.draft_expected) / f.draft_expected, f.final_speed);
-  EXPECT_NEAR(f.draft_mean, f.draft_expected, 0.05 * f.draft_expected);  // the 5 %
+  EXPECT_NEAR(f.draft_mean, f.draft_expected, 0.05 * f.draft_expected);  // the required 5 %
 }
 
 // The drag's sums run in (cell, id) order: memory reorders (and so resumes) do not change a bit.

@@ -257,7 +257,7 @@ TEST(WaveProbe, RunupNeedsAStillWaterLevel) {
 }
 
 // The shipped scene at 4 m spacing to 7 s, released at 0.5 s: the slide is at rest when released,
-// then slides, and the river gets a wave; summary.json has the keys.
+// then slides, and the river gets a wave; summary.json has the keys the docs name.
 TEST(Huangping, ReducedRunSettlesThenSlidesAndRaisesAWave) {
   TempDir tmp;
   const Result r =

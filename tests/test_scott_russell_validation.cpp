@@ -12,7 +12,7 @@ TEST(ScottRussellValidation, FirstCrestAtThreeDepths) {
   for (const char* tag : {"d0116", "d0210", "d0288"}) {
     const ScottRussell r = run_scott_russell(tag);
     EXPECT_NEAR(r.amplitude, r.measured, r.error) << tag;
-    EXPECT_LT(r.wall_s, 360.0) << tag << ": the issue asks for 6 minutes on 2 cores";
+    EXPECT_LT(r.wall_s, 360.0) << tag << ": at most 6 minutes on 2 cores";
   }
 }
 

@@ -100,7 +100,7 @@ TEST(Hydrostatic, PressureMatchesRhoGDepthAfterSettling) {
   RecordProperty("bottom_quarter_pressure_error", std::to_string(rel));
   std::cout << "hydrostatic: mean |p - rho0 g depth| in the bottom quarter = " << rel
             << " rho0 g H\n";
-  EXPECT_LT(rel, 0.02);  // the criterion: 2 % of rho0 g H
+  EXPECT_LT(rel, 0.02);  // the criterion: 2 % of rho0 g H
   // Kinetic energy decays: the last tenth of the run holds less than the peak, by far.
   const double peak = *std::max_element(ke.begin(), ke.end());
   const double late = *std::max_element(ke.end() - ke.size() / 10, ke.end());

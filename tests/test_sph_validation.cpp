@@ -1,7 +1,7 @@
 // Validation at the shipped resolution (ctest label `validation`, not in the default suite):
 // the Martin & Moyce (1952) dam break, configs/dam_break.json as shipped.
 //
-// Tolerances (from the issue, justified): front position within 10 % RMS relative error over
+// Tolerances (justified): front position within 10 % RMS relative error over
 // 0.8 <= T <= 3.4 after one fitted time shift |dT| <= 0.3 — the digitised front data agree with
 // each other to about 2 %, the gate-removal time of the experiment is uncertain by a few tenths
 // of T, and a 2D inviscid model neglects the floor's boundary layer; residual height within 10 %

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Builds oneTBB with ThreadSanitizer for `tools/sanitize.sh tsan` (issue 5): Debian's libtbb is not
+# Builds oneTBB with ThreadSanitizer for `tools/sanitize.sh tsan`: Debian's libtbb is not
 # instrumented, so TSan cannot see its synchronisation and reports races inside every flow graph.
 # Uses the Debian source package of the installed version (onetbb 2021.8.0 in Debian 12), so the
 # headers and the library match the normal build. Installs into build-tsan-tbb/install (not system-

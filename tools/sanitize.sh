@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Sanitizer runs (issue 5): AddressSanitizer + UndefinedBehaviorSanitizer on the unit tests, and
+# Sanitizer runs: AddressSanitizer + UndefinedBehaviorSanitizer on the unit tests, and
 # ThreadSanitizer on the step-graph and pipeline tests. Each in its own build folder; any report
 # fails the run (halt_on_error). Usage: tools/sanitize.sh [asan|tsan|all]   (default: all)
 set -euo pipefail

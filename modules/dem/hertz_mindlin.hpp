@@ -18,9 +18,10 @@
 //               exactly e; beta is calibrated instead: e(beta) of the dimensionless clipped law
 //               x'' = -max(0, x^(3/2) + sqrt(5) |beta| x^(1/4) x') is integrated once and inverted,
 //               so the measured restitution equals the input e for any speed.
-//   rolling     optional, not in the paper: T_r = -mu_r R* F_n w_rel/|w_rel| (constant directional
-//               torque, Zhou et al. 1999), capped so one step never reverses the relative spin;
-//               without it a sphere on a floor rolls on for ever
+//   rolling     optional, not in the paper: T_r = -mu_r R* F_n w_r/|w_r| (constant directional
+//               torque, Zhou et al. 1999), w_r the relative spin's part in the contact plane (in 3D
+//               the twist about n rolls nothing and is not resisted), capped so one step never
+//               reverses it; without it a sphere on a floor rolls on for ever
 //   motion      F = sum (F_n n + F_t), T = sum (-r_a n) x F_t, dv/dt = F/m, dw/dt = T/I (Eq. 7-8)
 // 2D convention: a particle stands for its dx x dx cell at the bulk density, mass per unit
 //   thickness rho dx^2; its contacts are those of a sphere of diameter dx (radius dx/2) with the

@@ -7,7 +7,7 @@
 //                             eta^2)) v_ab
 //                             + g                                                     (Eq. 2)
 //   state        P = B ((rho/rho0)^gamma - 1), B = rho0 c0^2 / gamma, gamma = 7          (Eq. 3)
-//   kernel       cubic spline (Eq. 4) or Wendland C2, support 2h.
+//   kernel       the scene's: Wendland C2 or the cubic spline (Eq. 4), support 2h.
 // Laminar viscosity: Morris et al. (1997) in the form of Lo & Shao (2002), nu = kinematic
 // viscosity. Artificial viscosity Pi_ab (Monaghan 1992): -alpha cbar mu_ab / rhobar for approaching
 // pairs,
@@ -35,12 +35,14 @@
 //   v_expected = max(sqrt(2 |g| H), initial speeds) unless given.
 // Time-step limits: acoustic h / (c_max + mu_max), force sqrt(h / |a|_max) (both times /time/cfl),
 //   viscous 0.125 h^2 / nu.
-// Defaults (cubic spline, alpha = 0.01, Fourtakas delta = 0.1, nu = 1e-6, clipped tension): the
-//   dam break and the tank stay stable and accurate with them; docs/sph.md has the measurements.
+// Defaults (the scene's /kernel Wendland C2, alpha = 0.01, Fourtakas delta = 0.1, nu = 1e-6,
+//   clipped tension): the dam break and the tank stay stable and accurate with them; docs/sph.md
+//   has the measurements.
 //
-// Parameters (/modules/sph/wcsph): kernel, c0 [m/s], expected_max_velocity [m/s], gamma,
-//   viscosity [m^2/s], artificial_viscosity [-], density_diffusion, delta [-], negative_pressure,
-//   density_limit [-].
+// Parameters (/modules/sph/wcsph): c0 [m/s], expected_max_velocity [m/s], gamma, viscosity
+//   [m^2/s], artificial_viscosity [-], density_diffusion, delta [-], negative_pressure,
+//   still_water_level [m], max_paired_fraction [-], density_limit [-]. The kernel is the scene's
+//   (/kernel, engine/kernels.hpp).
 // Reads: fluid position, velocity, mass; walls position. Writes: fluid pressure and density (the
 //   floor, pre-pass), sph_acceleration, drho; walls pressure and density.
 #pragma once
