@@ -1,7 +1,7 @@
 // Scott Russell's wave generator at a reduced resolution (dx = 0.01 m, in the default suite):
 // the d = 0.21 m case runs through the whole coupled pipeline (SPH, DEM contact of the rigid box
-// with the tank, Darcy drag, wave gauges) and its first crest is within a band around the
-// measurement (see the tolerance below); the box sinks to the floor and stops.
+// with the tank, Darcy drag of the solid box, wave gauges) and its first crest is within a band
+// around the measurement (see the tolerance below); the box sinks towards the floor.
 #include "scott_russell.hpp"
 
 namespace upm::test {
@@ -9,13 +9,17 @@ namespace {
 
 TEST(ScottRussell, ReducedResolutionFirstCrest) {
   const ScottRussell r = run_scott_russell("d0210", {"/spacing=0.01"});
-  // At dx = 0.01 m the crest is 0.0877 m against 0.0915 m at the paper's 0.005 m (the resolution
+  // At dx = 0.01 m the crest is 0.0876 m against 0.0915 m at the paper's 0.005 m (the resolution
   // study, docs/scott_russell.md): the band is the experiment's +-0.01 m widened by 0.01 m, 2.5
   // times that measured resolution effect.
   EXPECT_NEAR(r.amplitude, r.measured, r.error + 0.01);
   EXPECT_GE(r.crest_x, 0.6 - 1e-9);
   EXPECT_LE(r.crest_time, 1.2);
-  EXPECT_NEAR(r.box_bottom, 0.0, 0.01);  // on the floor (a box of 816 kg/m^3 with K = 0.01 m/s)
+  // The solid box (816 kg/m^3, its draft deeper than the water) sinks from the surface towards the
+  // floor; the water under it drains slowly, so at 1.2 s it is still 0.019 m above the floor
+  // (measured), never in it.
+  EXPECT_GT(r.box_bottom, -0.002);
+  EXPECT_LT(r.box_bottom, 0.04);
 }
 
 }  // namespace

@@ -39,7 +39,7 @@ A = 0.05715
 SPH = "/modules/sph/wcsph"
 OPTIONS = {
     "shipped": [],
-    "Wendland C2": ['/kernel="wendland_c2"'],  # Scott Russell ships the cubic spline
+    "Wendland C2": ['/kernel="wendland_c2"'],  # the default, named for scenes that set another
     "cubic spline": ['/kernel="cubic_spline"', f"{SPH}/max_paired_fraction=1"],
     "no density diffusion": [f'{SPH}/density_diffusion="none"'],
     "alpha 0.05": [f"{SPH}/artificial_viscosity=0.05"],
