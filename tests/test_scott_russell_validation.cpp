@@ -27,9 +27,15 @@ void expect_converging(const char* tag) {
       << tag << ": " << a[0] << " / " << a[1] << " / " << a[2] << " m";
 }
 
-TEST(ScottRussellValidation, ResolutionConvergesAt0116) { expect_converging("d0116"); }
-TEST(ScottRussellValidation, ResolutionConvergesAt0210) { expect_converging("d0210"); }
-TEST(ScottRussellValidation, ResolutionConvergesAt0288) { expect_converging("d0288"); }
+TEST(ScottRussellValidation, ResolutionConvergesAt0116) {
+  expect_converging("d0116");
+}
+TEST(ScottRussellValidation, ResolutionConvergesAt0210) {
+  expect_converging("d0210");
+}
+TEST(ScottRussellValidation, ResolutionConvergesAt0288) {
+  expect_converging("d0288");
+}
 
 }  // namespace
 }  // namespace upm::test
