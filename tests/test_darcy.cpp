@@ -3,6 +3,8 @@
 // momentum conservation, and a low-permeability clump floating at its Archimedes draft.
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -150,6 +152,93 @@ TEST(DarcyRelaxation, ExplicitIsFirstOrderAndStoppedWhereUnstable) {
   EXPECT_NE(bad.error.find("implicit"), std::string::npos) << bad.error;
 }
 
+// Ergun's law (law = "ergun"): the drag parameters for a case whose steady state has rate x dt =
+// z (dt = 1e-4 s) and the quadratic term equal to the linear one there (b v = a at v = 0.1 m/s),
+// by choosing D and the viscosity (n = 0.4): a = rho z / (2 dt Lambda), b = a / v.
+struct ErgunCase {
+  double a, b, d, nu;
+  Json darcy() const {
+    return {{"law", "ergun"}, {"grain_diameter", d}, {"porosity", 0.4}, {"fluid_viscosity", nu}};
+  }
+};
+
+ErgunCase ergun_case(double a, double v) {
+  const double n = 0.4, rho = 1000;
+  ErgunCase c{a, a / v, 0, 0};
+  c.d = 1.75 * rho * (1 - n) / (n * n * n * c.b);
+  c.nu = a * n * n * n * c.d * c.d / (150.0 * (1 - n) * (1 - n)) / rho;
+  return c;
+}
+
+// The engine's a and b are Ergun's from D, n and nu.
+TEST(DarcyErgun, CoefficientsFromGrainSizeAndPorosity) {
+  Json doc = base_scene(0.01, {-1.0, -1.0}, {1.0, 1.0}, 1e-4, 1e-4);
+  doc["sets"]["fluid"] = {{"density", 1000.0}, {"points", {{{"position", {0.0, 0.0}}}}}};
+  doc["sets"]["grains"] = {{"density", 2500.0}, {"points", {{{"position", {0.0, 0.0}}}}}};
+  doc["modules"]["coupling"]["darcy"] = {
+      {"law", "ergun"}, {"grain_diameter", 0.01}, {"porosity", 0.4}};
+  const Registry& reg = registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  const Json info = sim.run().summary["modules"]["coupling/darcy"];
+  const double mu = 1e-3, n = 0.4, d = 0.01;
+  EXPECT_NEAR(info["ergun_a_Pa_s_per_m2"].get<double>(),
+              150 * mu * (1 - n) * (1 - n) / (n * n * n * d * d), 1e-9 * 8437.5);
+  EXPECT_NEAR(info["ergun_b_Pa_s2_per_m3"].get<double>(), 1.75 * 1000 * (1 - n) / (n * n * n * d),
+              1e-6);
+  EXPECT_EQ(info["law"], "ergun");
+  // The law's keys: a permeability with ergun, or a diameter with darcy, is refused.
+  doc["modules"]["coupling"]["darcy"]["permeability"] = 0.01;
+  EXPECT_THROW(build_scene<2>(resolve_config(doc, reg), reg), ConfigError);
+  doc["modules"]["coupling"]["darcy"] = {{"permeability", 0.01}, {"porosity", 0.4}};
+  EXPECT_THROW(build_scene<2>(resolve_config(doc, reg), reg), ConfigError);
+  doc["modules"]["coupling"]["darcy"] = {{"law", "ergun"}, {"porosity", 0.4}};
+  EXPECT_THROW(build_scene<2>(resolve_config(doc, reg), reg), ConfigError);
+}
+
+// A pair without gravity (Ergun's rate does not need it), the fluid particle pushed by a body
+// force A: the relative velocity reaches Ergun's terminal speed, (a + b v) Lambda v = A with
+// Lambda = V_P W(0) (1 + m_F / m_P) / rho_F, at rate x dt = 0.1, 10 and 1000; momentum to
+// round-off.
+TEST(DarcyErgun, PairReachesTheForchheimerTerminalSpeedAtAnyRate) {
+  const double dx = 0.01, dt = 1e-4, rho_s = 2500, v = 1e-4;
+  const double mf = 1000 * dx * dx, mp = rho_s * dx * dx;
+  const double lambda_geo =
+      dx * dx * WendlandC2<2>(1.3 * dx).W(0) * (1 + mf / mp) / 1000.0;  // Lambda
+  for (double z : {0.1, 10.0, 1000.0}) {
+    // b v = a at v: rate (a + b v) Lambda = 2 a Lambda = z / dt.
+    const ErgunCase c = ergun_case(z / (2 * dt * lambda_geo), v);
+    const double A = 2 * c.a * lambda_geo * v;  // the driving acceleration at that speed
+    Json doc = base_scene(dx, {-1.0, -1.0}, {1.0, 1.0}, 1e-4, dt);
+    doc["gravity"] = {0.0, 0.0};
+    doc["sets"]["fluid"] = {{"density", 1000.0}, {"points", {{{"position", {0.0, 0.0}}}}}};
+    doc["sets"]["grains"] = {{"density", rho_s}, {"points", {{{"position", {0.0, 0.0}}}}}};
+    doc["modules"]["coupling"]["darcy"] = c.darcy();
+    doc["modules"]["test"]["body_force"] = {{"acceleration", {A, 0.0}}};
+    const double end = std::max(20.0 * dt / std::min(z, 1.0), 60 * dt);
+    doc["time"]["end"] = end;
+    doc["output"]["interval"] = end;
+    const Registry& reg = registry();
+    Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+    double worst_momentum = 0;
+    sim.after_step = [&](const Scene<2>& sc) {
+      const Vec<2> mom =
+          mf * sc.find("fluid")->velocity()[0] + mp * sc.find("grains")->velocity()[0];
+      const Vec<2> expect(mf * A * sc.time, 0.0);
+      worst_momentum = std::max(worst_momentum, (mom - expect).norm() / (mf * A * end));
+    };
+    sim.run();
+    const Vec<2> rel =
+        sim.scene().find("fluid")->velocity()[0] - sim.scene().find("grains")->velocity()[0];
+    std::printf("ergun pair, rate dt %g: |v_rel| %.9g (Ergun %.9g), momentum error %.3g\n", z,
+                rel.norm(), v, worst_momentum);
+    // The transient has decayed to e^-20; the particles drift v t < 1e-6 m apart (q < 1e-4, W
+    // changes by 1e-8 of itself).
+    EXPECT_NEAR(rel.norm(), v, 1e-6 * v) << "rate dt " << z;
+    EXPECT_NEAR(rel.y(), 0.0, 1e-12 * v);
+    EXPECT_LT(worst_momentum, 1e-9) << "rate dt " << z;
+  }
+}
+
 // Seepage: fluid particles inside a fixed porous block (a rigid set that may not move), driven by
 // a head gradient i along x (the body force g i; gravity balanced, as by the hydrostatic pressure).
 // Darcy's law in the pair form: v = K i / (eta S_F), S_F = sum_P V_P W_FP.
@@ -159,9 +248,11 @@ struct Seepage {
   std::string error;
 };
 
-Seepage seep(double beta_dt, double dt, const std::string& scheme, double eta = 1.0) {
-  const double dx = 0.01, i = 0.5, dt_ref = 1e-4;
-  const double K = g * eta * dt_ref / beta_dt;
+// The seepage run with the drag parameters `darcy` and head gradient i; each interior fluid
+// particle's velocity against expected(S_F).
+Seepage seep_with(const Json& darcy, double i, double dt,
+                  const std::function<double(double)>& expected) {
+  const double dx = 0.01, dt_ref = 1e-4;
   Json doc = base_scene(dx, {-0.1, -0.1}, {0.5, 0.5}, 300 * dt_ref, dt);
   doc["kernel"] = "cubic_spline";  // its lattice sum S_F at h/dx = 1.3 is 1 within 1 % (below)
   doc["sets"]["box"] = {{"density", 2100.0},
@@ -169,7 +260,7 @@ Seepage seep(double beta_dt, double dt, const std::string& scheme, double eta = 
                         {"rigid", {{"translation", "none"}, {"rotation", false}}}};
   doc["sets"]["fluid"] = {{"density", 1000.0},
                           {"blocks", {{{"min", {0.1, 0.1}}, {"max", {0.2, 0.3}}}}}};
-  doc["modules"]["coupling"]["darcy"] = {{"permeability", K}, {"eta", eta}, {"scheme", scheme}};
+  doc["modules"]["coupling"]["darcy"] = darcy;
   doc["modules"]["test"]["body_force"] = {{"acceleration", {g * i, g}}};
   const Registry& reg = registry();
   Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
@@ -185,7 +276,7 @@ Seepage seep(double beta_dt, double dt, const std::string& scheme, double eta = 
   int n = 0;
   for (std::size_t k = 0; k < f.size(); ++k) {
     const Vec<2> v = f.velocity()[k];
-    const double expect = K * i / (eta * S[k]);
+    const double expect = expected(S[k]);
     out.worst = std::max(out.worst, (v - Vec<2>(expect, 0)).norm() / expect);
     out.vx_mean += v.x();
     out.s_mean += S[k];
@@ -194,6 +285,31 @@ Seepage seep(double beta_dt, double dt, const std::string& scheme, double eta = 
   out.vx_mean /= n;
   out.s_mean /= n;
   return out;
+}
+
+Seepage seep(double beta_dt, double dt, const std::string& scheme, double eta = 1.0) {
+  const double i = 0.5, dt_ref = 1e-4;
+  const double K = g * eta * dt_ref / beta_dt;
+  return seep_with({{"permeability", K}, {"eta", eta}, {"scheme", scheme}}, i, dt,
+                   [&](double S) { return K * i / (eta * S); });
+}
+
+// Seepage through the fixed block under Ergun's law: each particle at the Forchheimer speed of its
+// S_F, b S v^2 + a S v = rho g i, at rate x dt = 0.1, 10 and 1000 (the quadratic term as large as
+// the linear one there).
+TEST(DarcySeepage, SteadyVelocityIsForchheimersAtAnyRate) {
+  const double dt = 1e-4, v = 0.1, rho = 1000;
+  for (double z : {0.1, 10.0, 1000.0}) {
+    const ErgunCase c = ergun_case(rho * z / (2 * dt), v);  // rate 2 a / rho = z / dt at S = 1
+    const double i = 2 * c.a * v / (rho * g);
+    const Seepage a = seep_with(c.darcy(), i, dt, [&](double S) {
+      return (-c.a * S + std::sqrt(c.a * c.a * S * S + 4 * c.b * S * rho * g * i)) / (2 * c.b * S);
+    });
+    ASSERT_TRUE(a.error.empty()) << a.error;
+    std::printf("ergun seepage rate dt %g: max deviation from Forchheimer %.3g, mean v %.4g\n", z,
+                a.worst, a.vx_mean);
+    EXPECT_LT(a.worst, 1e-3) << "rate dt " << z;
+  }
 }
 
 TEST(DarcySeepage, SteadyVelocityIsDarcysLawAtAnyBetaDt) {

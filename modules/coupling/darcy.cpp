@@ -51,14 +51,31 @@ Json Darcy<D>::parameters(int) {
   return schema::object(
       "Darcy drag between the fluid and every solid set (Eq. 9-16), one pair force per "
       "fluid-solid neighbour pair",
-      {{"permeability",
-        schema::number({.doc = "hydraulic conductivity K of the solids (Darcy: v = K i)",
+      {{"law", schema::string("drag law: darcy (the paper's, linear: rate beta = g eta / K) or "
+                              "ergun (Ergun 1952, for coarse grains: rate (a + b |v_rel|) / rho_F "
+                              "with a and b from grain_diameter and porosity)",
+                              "darcy", {"darcy", "ergun"})},
+       {"permeability",
+        schema::number({.doc = "law darcy: hydraulic conductivity K of the solids (Darcy: v = K "
+                               "i); required there",
                         .unit = "m/s",
-                        .gt = 0.0}),
-        true},
-       {"eta", schema::number({.doc = "dimensionless factor of the drag rate beta = g eta / K",
+                        .gt = 0.0})},
+       {"eta", schema::number({.doc = "law darcy: dimensionless factor of the drag rate beta = "
+                                      "g eta / K",
                                .def = 1.0,
                                .gt = 0.0})},
+       {"grain_diameter",
+        schema::number(
+            {.doc = "law ergun: the grains' diameter D; required there", .unit = "m", .gt = 0.0})},
+       {"porosity", schema::number({.doc = "law ergun: the pore fraction n of the solid's volume; "
+                                           "required there",
+                                    .gt = 0.0,
+                                    .lt = 1.0})},
+       {"fluid_viscosity",
+        schema::number({.doc = "law ergun: the water's kinematic viscosity nu (mu = rho_F nu)",
+                        .unit = "m^2/s",
+                        .def = 1e-6,
+                        .gt = 0.0})},
        {"scheme", schema::string("drag time integration: implicit (stable at any beta dt) or "
                                  "explicit (for comparison; stable while beta dt (1 + rho_F / "
                                  "rho_P) < 2)",
@@ -79,8 +96,32 @@ Json Darcy<D>::parameters(int) {
 
 template <int D>
 Darcy<D>::Darcy(const Json& p, const Json& scene) {
-  K_ = p["permeability"].get<double>();
+  ergun_ = p["law"] == "ergun";
+  const std::string law = ergun_ ? "ergun" : "darcy";
+  for (const char* key : {"permeability", "grain_diameter", "porosity"}) {
+    const bool needed = (std::string(key) == "permeability") != ergun_;
+    if (needed && !p.contains(key))
+      throw ConfigError(std::string(kPtr) + "/" + key,
+                        "required with /modules/coupling/darcy/law = \"" + law + "\"");
+    if (!needed && p.contains(key))
+      throw ConfigError(std::string(kPtr) + "/" + key,
+                        std::string("is not used by law \"") + law + "\"" +
+                            (ergun_ ? ": the ergun law derives its rate from grain_diameter and "
+                                      "porosity"
+                                    : ": set law = \"ergun\" to use the grains' size"));
+  }
   eta_ = p["eta"].get<double>();
+  if (!scene["sets"].contains("fluid"))
+    throw ConfigError(kPtr, "coupling/darcy needs a 'fluid' set (/sets/fluid)");
+  rho_fluid_ = scene["sets"]["fluid"]["density"].get<double>();
+  if (ergun_) {
+    // Ergun (1952): -dp/dx = a U + b U^2, U the superficial velocity,
+    //   a = 150 mu (1 - n)^2 / (n^3 D^2),  b = 1.75 rho (1 - n) / (n^3 D).
+    const double d = p["grain_diameter"].get<double>(), n = p["porosity"].get<double>();
+    const double mu = rho_fluid_ * p["fluid_viscosity"].get<double>();
+    ergun_a_ = 150.0 * mu * (1 - n) * (1 - n) / (n * n * n * d * d);
+    ergun_b_ = 1.75 * rho_fluid_ * (1 - n) / (n * n * n * d);
+  }
   implicit_ = p["scheme"] == "implicit";
   buoyancy_ = p["buoyancy"].get<bool>();
   tol_ = p["tolerance"].get<double>();
@@ -90,11 +131,16 @@ Darcy<D>::Darcy(const Json& p, const Json& scene) {
   for (int d = 0; d < D; ++d)
     g += std::pow(scene["gravity"][d].get<double>(), 2);
   g = std::sqrt(g);
-  if (!(g > 0))
+  if (!(g > 0) && !ergun_)
     throw ConfigError("/gravity", "coupling/darcy needs gravity: the drag rate is g eta / K");
-  beta_ = g * eta_ / K_;
-  if (!scene["sets"].contains("fluid"))
-    throw ConfigError(kPtr, "coupling/darcy needs a 'fluid' set (/sets/fluid)");
+  // The linear rate: Darcy's g eta / K, or Ergun's viscous term a / rho_F (the equivalent K).
+  if (ergun_) {
+    beta_ = ergun_a_ / rho_fluid_;
+    K_ = g / beta_;
+  } else {
+    K_ = p["permeability"].get<double>();
+    beta_ = g * eta_ / K_;
+  }
   bool solid = false;
   for (const auto& s : set_names())
     solid = solid || (s.kind == SetKind::Solid && scene["sets"].contains(s.name));
@@ -174,6 +220,11 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
   pairs_.resize(f_start_[n]);
   pairs_max_ = std::max<long long>(pairs_max_, static_cast<long long>(pairs_.size()));
   auto& S_F = *fraction_;
+  // Ergun's rate at each pair's relative speed at the start of the step (the last step's result;
+  // with the explicit scheme the current velocities): held over the step, so the solve stays
+  // linear and keeps its exactness and stability at any rate.
+  const auto& vf_rate = implicit_ ? *fluid_v_prev_ : fluid_->velocity();
+  const double inv_rho = 1.0 / rho_fluid_;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       if (!near_solid_[fcell[i]]) {
@@ -186,11 +237,15 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
         ParticleSet<D>& s = *solids_[k].set;
         const auto& ms = s.mass();
         const auto& rho = s.density();
+        const auto& vs_rate = implicit_ ? *solids_[k].v_prev : s.velocity();
         sc.grid.for_each_neighbour(
             x[i], sc.cells(s), s.position(), rc, [&](Index j, const V&, double r2) {
               const double vol = ms[j] / rho[j];
               const double w = W.W(std::sqrt(r2));
-              pairs_[next++] = {static_cast<Index>(i), j, k, beta_ * m[i] * vol * w, 0.0};
+              const double rate =
+                  ergun_ ? (ergun_a_ + ergun_b_ * (vf_rate[i] - vs_rate[j]).norm()) * inv_rho
+                         : beta_;
+              pairs_[next++] = {static_cast<Index>(i), j, k, rate * m[i] * vol * w, 0.0};
               sum += vol * w;
             });
       }
@@ -791,17 +846,23 @@ void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
 
 template <int D>
 Json Darcy<D>::info() const {
-  return {{"permeability_m_per_s", K_},
-          {"eta", eta_},
-          {"beta_per_s", beta_},
-          {"scheme", implicit_ ? "implicit" : "explicit"},
-          {"buoyancy", buoyancy_},
-          {"max_pair_rate_dt", z_max_},
-          {"max_pairs", pairs_max_},
-          {"solves", solves_},
-          {"mean_iterations",
-           solves_ ? static_cast<double>(iterations_) / static_cast<double>(solves_) : 0.0},
-          {"max_iterations", max_iterations_seen_}};
+  Json out = {{"law", ergun_ ? "ergun" : "darcy"},
+              {"permeability_m_per_s", K_},
+              {"eta", eta_},
+              {"beta_per_s", beta_},
+              {"scheme", implicit_ ? "implicit" : "explicit"},
+              {"buoyancy", buoyancy_},
+              {"max_pair_rate_dt", z_max_},
+              {"max_pairs", pairs_max_},
+              {"solves", solves_},
+              {"mean_iterations",
+               solves_ ? static_cast<double>(iterations_) / static_cast<double>(solves_) : 0.0},
+              {"max_iterations", max_iterations_seen_}};
+  if (ergun_) {
+    out["ergun_a_Pa_s_per_m2"] = ergun_a_;
+    out["ergun_b_Pa_s2_per_m3"] = ergun_b_;
+  }
+  return out;
 }
 
 template <int D>

@@ -44,9 +44,18 @@
 //   (V_F = m_F / rho_F). Use it only for a body whose pores are filled with the fluid particles
 //   that share its space; for a dry or low-permeability body the water's pressure already reaches
 //   it through the drag (the fluid cannot enter, so it pushes), and the term would count it twice.
+// Drag law (law = "ergun", for coarse grains, not in the paper): Ergun (1952), the pressure
+//   gradient a U + b U^2 through a bed of grains of diameter D and porosity n, a = 150 mu (1 - n)^2
+//   / (n^3 D^2), b = 1.75 rho_F (1 - n) / (n^3 D), read with U the fluid's velocity relative to
+//   the solid (as K's v = K i above): the pair rate is (a + b |v_F - v_P|) / rho_F in place of
+//   beta, with |v_F - v_P| of the pair at the start of the step, held over it. The solve stays
+//   linear, so its stability and its exactness for a relaxing pair hold at any rate, and a steady
+//   state (seepage, a terminal velocity) is Ergun's exactly: the held rate is then the rate at
+//   the steady speed. The linear law is its b = 0 case (K = rho_F g / a).
 // Kernel: the scene's (/kernel), the one the SPH fluid uses; support 2h.
 //
-// Parameters (/modules/coupling/darcy): permeability K [m/s], eta [-], scheme, buoyancy,
+// Parameters (/modules/coupling/darcy): law, permeability K [m/s] and eta [-] (darcy),
+//   grain_diameter D [m], porosity n [-] and fluid_viscosity nu [m^2/s] (ergun), scheme, buoyancy,
 //   tolerance [-], max_iterations.
 // Reads: fluid position, velocity, mass, density, pressure (buoyancy); solid sets' position,
 //   velocity, mass, density. Writes: fluid solid_fraction, <set>/darcy_acceleration (explicit
@@ -149,6 +158,8 @@ class Darcy final : public Module<D> {
 
   // Parameters.
   double K_, eta_, beta_, tol_;
+  bool ergun_ = false;
+  double ergun_a_ = 0, ergun_b_ = 0, rho_fluid_ = 1000;
   int max_iter_;
   bool implicit_ = true, buoyancy_ = false;
   KernelKind kernel_ = KernelKind::WendlandC2;
