@@ -1,5 +1,5 @@
 """Unit tests of the sweep tools' pieces (tools/upm_analysis.py, speed_accuracy.py,
-stability_map.py, scott_russell.py): the measures against cases with known answers, and the thread-scaling tool end
+stability_map.py, scott_russell.py, granular_slide.py): the measures against cases with known answers, and the thread-scaling tool end
 to end on a tiny scene (it runs build/tools/upm-bench)."""
 import csv
 import math
@@ -16,6 +16,7 @@ from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
 
 TOOLS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools")
 sys.path.insert(0, TOOLS)
+import granular_slide as gs  # noqa: E402
 import scott_russell as sr  # noqa: E402
 import speed_accuracy as sa  # noqa: E402
 import stability_map as sm  # noqa: E402
@@ -77,6 +78,22 @@ def write_frames(out, name, frames):
         entries.append('<DataSet timestep="%g" file="%s/%s_%06d.vtu"/>' % (t, name, name, k))
     with open(os.path.join(out, name + ".pvd"), "w") as f:
         f.write('<VTKFile type="Collection"><Collection>%s</Collection></VTKFile>' % "".join(entries))
+
+
+class GaugeMeasures(unittest.TestCase):
+    def test_crest_its_time_and_the_trough_after_it_within_the_window(self):
+        # A trough before the crest and one after the window do not count.
+        series = [(-0.1, 5.0), (0.0, 0.0), (0.2, -0.5), (0.5, 2.0), (1.0, -1.0), (1.5, 0.5),
+                  (2.5, -3.0)]
+        self.assertEqual(gs.measures(series), (2.0, 0.5, -1.0))
+
+    def test_the_measurement_reads_in_metres(self):
+        m = gs.measured()
+        self.assertEqual(sorted(m), gs.GAUGES)
+        crest, t, trough = gs.measures(m[0.45])
+        self.assertAlmostEqual(crest, 0.0227)
+        self.assertAlmostEqual(t, 0.60)
+        self.assertLess(trough, 0.0)
 
 
 class SeepedFraction(unittest.TestCase):

@@ -1,0 +1,118 @@
+#!/usr/bin/python3
+"""NTHMP landslide benchmark 5 (configs/nthmp_bp5_d10mm.json): each run's four wave gauges against
+Viroulet et al. (2014), tests/reference/nthmp_bp5_viroulet_2014_d10mm.csv.
+
+  tools/granular_slide.py compare RUN_DIR [RUN_DIR ...] [--csv OUT.csv]   one row per run and gauge
+  tools/granular_slide.py plot RUN_DIR --png OUT.png                       the four gauges, measured and simulated
+
+Times count from the release (/modules/dem/hertz_mindlin/release_time of the run's resolved
+config). At each gauge, over 0 <= t <= 2 s after the release: the first crest is the largest
+elevation and its time the arrival (in these records the first wave is the highest); the first
+trough is the smallest elevation after that crest. The same rule is applied to the measurement
+(sampled every 0.01 s) and to the run (`wave_gauges.csv`, every step of the probe's interval).
+"""
+import argparse
+import csv
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import upm_analysis as ua  # noqa: E402
+
+REFERENCE = "nthmp_bp5_viroulet_2014_d10mm.csv"
+GAUGES = [0.45, 0.75, 1.05, 1.35]
+WINDOW = 2.0
+
+
+def measured():
+    """Gauge -> [(t, eta_m)] of the measurement."""
+    rows = ua.reference_rows(REFERENCE)
+    return {x: [(r[0], r[k + 1] / 100.0) for r in rows] for k, x in enumerate(GAUGES)}
+
+
+def simulated(run):
+    """Gauge -> [(t after the release, eta_m)] of a run."""
+    with open(os.path.join(run, "resolved_config.json")) as f:
+        release = json.load(f)["modules"]["dem"]["hertz_mindlin"]["release_time"]
+    with open(os.path.join(run, "wave_gauges.csv")) as f:
+        rows = list(csv.DictReader(f))
+    out = {}
+    for x in GAUGES:
+        col = "eta_x%.3f_m" % x
+        out[x] = [(float(r["time_s"]) - release, float(r[col])) for r in rows
+                  if r[col] not in ("", "nan")]
+    return out
+
+
+def measures(series):
+    """(crest, its time, trough) of one gauge's [(t, eta)] over the window."""
+    w = [(t, e) for t, e in series if 0.0 <= t <= WINDOW]
+    t_crest, crest = max(w, key=lambda p: p[1])
+    trough = min(e for t, e in w if t > t_crest)
+    return crest, t_crest, trough
+
+
+def compare(runs, csv_path):
+    ref = {x: measures(s) for x, s in measured().items()}
+    rows = []
+    for run in runs:
+        sim = simulated(run)
+        for x in GAUGES:
+            c, t, tr = measures(sim[x])
+            mc, mt, mtr = ref[x]
+            rows.append({"run": os.path.basename(os.path.normpath(run)), "gauge_x_m": x,
+                         "crest_cm": round(100 * c, 3), "measured_crest_cm": round(100 * mc, 3),
+                         "crest_error": round(c / mc - 1, 4),
+                         "arrival_s": round(t, 3), "measured_arrival_s": round(mt, 3),
+                         "arrival_error_s": round(t - mt, 3),
+                         "trough_cm": round(100 * tr, 3), "measured_trough_cm": round(100 * mtr, 3),
+                         "trough_error": round(tr / mtr - 1, 4)})
+            print("%-22s x = %.2f m: crest %+.0f %%, arrival %+.3f s, trough %+.0f %%" % (
+                rows[-1]["run"], x, 100 * rows[-1]["crest_error"], rows[-1]["arrival_error_s"],
+                100 * rows[-1]["trough_error"]))
+    if csv_path:
+        ua.write_rows(csv_path, rows, list(rows[0].keys()))
+
+
+def plot(run, png):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ref, sim = measured(), simulated(run)
+    fig, axes = plt.subplots(len(GAUGES), 1, figsize=(8, 9), sharex=True)
+    for ax, x in zip(axes, GAUGES):
+        ax.plot([t for t, _ in ref[x]], [100 * e for _, e in ref[x]], "k-", lw=1.2,
+                label="Viroulet et al. (2014)")
+        s = [(t, 100 * e) for t, e in sim[x] if 0 <= t <= WINDOW]
+        ax.plot([t for t, _ in s], [e for _, e in s], "C0-", lw=1.0, label="UPM")
+        ax.set_ylabel("WG at %.2f m\nelevation [cm]" % x)
+        ax.axhline(0, color="0.7", lw=0.5)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time after the release [s]")
+    axes[-1].set_xlim(0, WINDOW)
+    fig.suptitle("NTHMP benchmark 5, 10 mm beads: %s" % os.path.basename(os.path.normpath(run)))
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    print("wrote", png)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    c = sub.add_parser("compare")
+    c.add_argument("runs", nargs="+")
+    c.add_argument("--csv", default=None)
+    g = sub.add_parser("plot")
+    g.add_argument("run")
+    g.add_argument("--png", required=True)
+    a = p.parse_args()
+    if a.cmd == "compare":
+        compare(a.runs, a.csv)
+    else:
+        plot(a.run, a.png)
+
+
+if __name__ == "__main__":
+    main()
