@@ -401,6 +401,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
   const double inertia_factor = 0.4 * r * r;  // I = (2/5) m r^2
   std::atomic<long long> contacts{0};
   std::atomic<bool> overlap{false};
+  std::atomic<int> most_found{0};  // the most contacts one particle has this evaluation
 
   for (std::size_t a = 0; a < solids_.size(); ++a) {
     SolidSet& A = solids_[a];
@@ -422,6 +423,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
 
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& rg) {
       long long local_contacts = 0;
+      int local_most = 0;
       for (std::size_t i = rg.begin(); i != rg.end(); ++i) {
         const double mi = m[i] * A.mass_factor;  // the 3D contact law's mass
         V force = V::Zero();
@@ -581,8 +583,12 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
         A.deepest[i] = deepest;
         A.deepest_key[i] = deepest_key;
         A.found[i] = found;
+        local_most = std::max(local_most, found);
       }
       contacts.fetch_add(local_contacts, std::memory_order_relaxed);
+      for (int seen = most_found.load();
+           local_most > seen && !most_found.compare_exchange_weak(seen, local_most);) {
+      }
     });
   }
   // Swap in the new contact lists (each particle wrote only its own).
@@ -595,19 +601,22 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
     contact_sum_ += static_cast<double>(contacts.load()) / static_cast<double>(particles);
     ++evaluations_;
   }
-  // The most contacts one particle has (the lowest id among equals, so the message does not depend
-  // on the memory order); beyond the history table's capacity the run stops.
-  int most = 0;
-  Id most_id = -1;
-  const SolidSet* most_set = nullptr;
-  for (const auto& A : solids_)
-    for (std::size_t i = 0; i < A.set->size(); ++i) {
-      const Id id = A.set->id()[i];
-      if (A.found[i] > most || (A.found[i] == most && most_set == &A && id < most_id))
-        most = A.found[i], most_id = id, most_set = &A;
-    }
+  // Beyond the history table's capacity the run stops, naming the particle with the most contacts
+  // (the lowest id among equals, so the message does not depend on the memory order).
+  const int most = most_found.load();
   max_contacts_ = std::max(max_contacts_, most);
   if (most > ContactList<D>::kCapacity) {
+    Id most_id = -1;
+    const SolidSet* most_set = nullptr;
+    for (const auto& A : solids_) {  // the first set that has one, its lowest id
+      for (std::size_t i = 0; i < A.set->size(); ++i)
+        if (A.found[i] == most && (most_id < 0 || A.set->id()[i] < most_id))
+          most_id = A.set->id()[i];
+      if (most_id >= 0) {
+        most_set = &A;
+        break;
+      }
+    }
     std::ostringstream os;
     os << "the particle touches " << most << " particles and walls at once, more than the contact "
        << "history table holds (" << ContactList<D>::kCapacity << " in " << D
