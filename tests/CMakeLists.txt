@@ -67,7 +67,8 @@ set_tests_properties(HuangpingTool.WindowMaxima PROPERTIES LABELS unit TIMEOUT 6
 # The sweep tools' measures and the thread-scaling tool on a tiny scene (Debian's python3).
 add_test(NAME SweepTools.Measures
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep_tools.py -v)
-set_tests_properties(SweepTools.Measures PROPERTIES LABELS unit TIMEOUT 300)
+set_tests_properties(SweepTools.Measures PROPERTIES LABELS unit TIMEOUT 300
+                     ENVIRONMENT "UPM_BENCH_EXE=$<TARGET_FILE:upm-bench>")
 
 # tools/render.sh's default framing on the quick-start scene's first frame (Debian's python3;
 # skipped, exit 77, where ParaView is not installed).

@@ -15,6 +15,8 @@ from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid
 from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
 
 TOOLS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools")
+# The benchmark of the build tree that runs this test (ctest sets it); build/ otherwise.
+BENCH = os.environ.get("UPM_BENCH_EXE", os.path.join(TOOLS, "..", "build", "tools", "upm-bench"))
 sys.path.insert(0, TOOLS)
 import granular_slide as gs  # noqa: E402
 import scott_russell as sr  # noqa: E402
@@ -140,7 +142,7 @@ class ThreadScaling(unittest.TestCase):
             subprocess.run([sys.executable, os.path.join(TOOLS, "thread_scaling.py"), "--config",
                             os.path.join(TOOLS, "..", "configs", "dam_break.json"), "--set",
                             "/spacing=0.0028575", "--steps", "5", "--repeat", "1",
-                            "--max-threads", "2", "--out", out], check=True,
+                            "--max-threads", "2", "--out", out, "--bench", BENCH], check=True,
                            capture_output=True)
             with open(out + ".csv") as f:
                 rows = list(csv.DictReader(f))

@@ -9,7 +9,7 @@ jobs="${JOBS:-2}"
 if [[ "$what" == asan || "$what" == all ]]; then
   cmake -S . -B build-asan -DUPM_SANITIZE=address,undefined -DCMAKE_BUILD_TYPE=Debug \
     -DCMAKE_CXX_FLAGS="-O1 -fno-sanitize-recover=undefined"
-  cmake --build build-asan -j"$jobs" --target upm-engine test_neighbours test_config test_graph \
+  cmake --build build-asan -j"$jobs" --target upm-engine upm-bench test_neighbours test_config test_graph \
     test_pipeline test_cli test_output test_sph test_checkpoint test_darcy
   # UBSan's vptr check is off (CMakeLists.txt): oneTBB's flow graph downcasts a task pointer in
   # its own header (_flow_graph_impl.h:368, apply_body_task_bypass) in every graph. Every other
