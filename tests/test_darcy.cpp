@@ -422,6 +422,92 @@ TEST(DarcyMomentum, FreeCoupledRunConservesMomentum) {
   EXPECT_LT(momentum_error(false, nullptr), 1e-10);  // a rigid body outside the water
 }
 
+// The exact rigid-body solve against conjugate gradients: a spinning box moving through water,
+// the permeability set for the largest pair rate x dt near 0.1, 10 and 1000. The direct solve
+// takes no iterations, conserves momentum to round-off and gives the velocities PCG converges
+// to (its tolerance 1e-13 here: the two differ by less than 1e-8 of the speeds).
+struct BoxRun {
+  std::vector<Vec<2>> fluid_v;
+  Vec<2> box_v;
+  double box_w, momentum_error, rate_dt, iterations;
+  long long direct;
+};
+
+BoxRun box_through_water(double K, const std::string& solver) {
+  Json doc = base_scene(0.01, {-0.5, -0.5}, {0.7, 0.5}, 0.02, 1e-3);
+  doc["sets"]["fluid"] = {{"density", 1000.0},
+                          {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.2, 0.2}}}}}};
+  doc["sets"]["box"] = {
+      {"density", 816.0},
+      {"blocks", {{{"min", {0.12, 0.1}}, {"max", {0.24, 0.16}}, {"velocity", {-1.0, 0.5}}}}},
+      {"rigid", {{"translation", "free"}, {"rotation", true}}}};
+  doc["modules"]["sph"]["wcsph"] = Json::object();
+  doc["modules"]["coupling"]["darcy"] = {
+      {"permeability", K}, {"solver", solver}, {"tolerance", 1e-13}};
+  const Registry& reg = registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  auto momentum = [](const Scene<2>& sc) {
+    Vec<2> p = Vec<2>::Zero();
+    double m = 0;
+    for (const auto& s : sc.sets)
+      for (std::size_t i = 0; i < s->size(); ++i) {
+        p += s->mass()[i] * s->velocity()[i];
+        m += s->mass()[i];
+      }
+    return std::make_pair(p, m);
+  };
+  const auto [p0, mass] = momentum(sim.scene());
+  BoxRun out{};
+  sim.after_step = [&](const Scene<2>& sc) {
+    const Vec<2> expect = p0 + mass * sc.time * sc.gravity;
+    out.momentum_error =
+        std::max(out.momentum_error, (momentum(sc).first - expect).norm() / p0.norm());
+  };
+  const RunReport rep = sim.run();
+  const Json& info = rep.summary["modules"]["coupling/darcy"];
+  out.rate_dt = info["max_pair_rate_dt"].get<double>();
+  out.iterations = info["mean_iterations"].get<double>();
+  out.direct = info["direct_solves"].get<long long>();
+  const auto& f = *sim.scene().find("fluid");
+  std::vector<std::pair<Id, Vec<2>>> byid;
+  for (std::size_t i = 0; i < f.size(); ++i)
+    byid.emplace_back(f.id()[i], f.velocity()[i]);
+  std::sort(byid.begin(), byid.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& [id, v] : byid)
+    out.fluid_v.push_back(v);
+  const auto& b = sim.scene().find("box")->rigid;
+  out.box_v = b.V;
+  out.box_w = b.Omega[0];
+  return out;
+}
+
+TEST(DarcyRigidSolve, DirectMatchesPcgWithNoIterationsAtAnyRate) {
+  for (const double K : {2.4e-2, 2.4e-4, 2.4e-6}) {  // rate x dt about 0.1, 10, 1000
+    const BoxRun d = box_through_water(K, "direct"), c = box_through_water(K, "pcg");
+    const double dv = (d.box_v - c.box_v).norm() / c.box_v.norm();
+    const double dw = std::abs(d.box_w - c.box_w) / std::max(std::abs(c.box_w), 1e-3);
+    double df = 0, vmax = 0;
+    for (std::size_t i = 0; i < c.fluid_v.size(); ++i) {
+      df = std::max(df, (d.fluid_v[i] - c.fluid_v[i]).norm());
+      vmax = std::max(vmax, c.fluid_v[i].norm());
+    }
+    std::printf(
+        "K %g: pair rate dt %.3g; PCG %.3g iterations per step, direct %.3g (%lld solves); box "
+        "velocity differs by %.2g, spin %.2g, fluid %.2g of the largest speed; momentum %.2g / "
+        "%.2g\n",
+        K, d.rate_dt, c.iterations, d.iterations, d.direct, dv, dw, df / vmax, d.momentum_error,
+        c.momentum_error);
+    EXPECT_GT(d.direct, 0);
+    EXPECT_EQ(d.iterations, 0.0);
+    EXPECT_EQ(c.direct, 0);
+    EXPECT_LT(dv, 1e-8);
+    EXPECT_LT(dw, 1e-8);
+    EXPECT_LT(df, 1e-8 * vmax);
+    EXPECT_LT(d.momentum_error, 1e-10);
+  }
+}
+
 // A low-permeability clump lighter than water (816 kg/m^3, 40 dx tall, K = 1e-5 m/s) floats at
 // its Archimedes draft 0.816 H with the drag alone (no buoyancy term). It starts in water at rest
 // around it, its bottom on the lattice row nearest the Archimedes draft below a 0.5 m still-water

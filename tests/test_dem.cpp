@@ -280,6 +280,49 @@ TEST(BlockOnIncline, SlidesAboveWithCoulombAcceleration) {
   }
 }
 
+// A non-rotating clump falling vertically onto the floor: its contact limit is set by the grains
+// of its bottom face (the only ones that can touch the floor), not by its whole surface, and at
+// the default cfl that step resolves the impact: the rebound speed agrees with a run at a ten
+// times smaller step.
+struct Drop {
+  double dt, v_in, v_out;
+};
+
+Drop drop_block(double height, double cfl) {
+  const double R = 0.005;
+  Json doc = grain_scene(2, R, 0.3, 0.5, Json::array(), 0.09, -9.81);
+  erase_key(doc["sets"]["grains"], "points");
+  doc["sets"]["grains"]["blocks"] = {{{"min", {-0.1, 0.01}}, {"max", {0.1, 0.01 + height}}}};
+  doc["sets"]["grains"]["rigid"] = {{"translation", "vertical"}, {"rotation", false}};
+  doc["time"]["cfl"] = cfl;
+  auto sim = make_sim<2>(doc);
+  Drop r{0, 0, 0};
+  sim->after_step = [&](const Scene<2>& sc) {
+    const double v = sc.find("grains")->rigid.V.y();
+    r.dt = std::max(r.dt, sc.dt);  // the last step may be shortened to end on time
+    r.v_in = std::min(r.v_in, v);
+    if (r.v_in < 0) r.v_out = std::max(r.v_out, v);
+  };
+  sim->run();
+  return r;
+}
+
+TEST(ClumpContactLimit, ScalesByTheFaceThatCanTouch) {
+  // 20 grains wide, 4 or 16 high: the same 20 bottom grains (and the tank's 4 vertices) can
+  // touch, so the limit grows as sqrt(mass): a factor 2. Counting the whole surface (44 and 68
+  // grains) would give 1.61.
+  const Drop low = drop_block(0.04, 0.2), tall = drop_block(0.16, 0.2);
+  std::cout << "dt " << low.dt << " / " << tall.dt << " s\n";
+  EXPECT_NEAR(tall.dt / low.dt, 2.0, 1e-9);
+  for (const double height : {0.04, 0.16}) {
+    const Drop a = drop_block(height, 0.2), b = drop_block(height, 0.02);
+    std::cout << "height " << height << " m: impact " << a.v_in << " m/s, rebound " << a.v_out
+              << " (cfl 0.2) / " << b.v_out << " (cfl 0.02) m/s\n";
+    EXPECT_LT(a.v_out, -a.v_in);  // no energy gained in the impact
+    EXPECT_NEAR(a.v_out, b.v_out, 0.03 * b.v_out);
+  }
+}
+
 }  // namespace
 }  // namespace upm::test
 

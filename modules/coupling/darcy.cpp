@@ -84,6 +84,12 @@ Json Darcy<D>::parameters(int) {
         schema::boolean("add the pressure-gradient force -V_P grad p on the solids (saturated "
                         "porous bodies only; the paper has none)",
                         false)},
+       {"solver",
+        schema::string("implicit solve: direct (where every coupled solid is a rigid body, the "
+                       "diagonal fluid block is eliminated exactly and the bodies' few unknowns "
+                       "solved by Cholesky; conjugate gradients where free grains are coupled) "
+                       "or pcg (always conjugate gradients, to tolerance)",
+                       "direct", {"direct", "pcg"})},
        {"tolerance", schema::number({.doc = "relative residual of the implicit solve",
                                      .def = 1e-10,
                                      .gt = 0.0,
@@ -124,6 +130,7 @@ Darcy<D>::Darcy(const Json& p, const Json& scene) {
   }
   implicit_ = p["scheme"] == "implicit";
   buoyancy_ = p["buoyancy"].get<bool>();
+  direct_ = p["solver"] == "direct";
   tol_ = p["tolerance"].get<double>();
   max_iter_ = p["max_iterations"].get<int>();
   h_ = scene["spacing"].get<double>() * scene["h_over_dx"].get<double>();
@@ -590,6 +597,146 @@ void Darcy<D>::remove_drift_drag(double dt) {
   }
 }
 
+// Preconditioned conjugate gradients on (M + dt L_theta) x = b from x0 = v* (in slot X).
+template <int D>
+void Darcy<D>::solve_pcg(double dt) {
+  apply(dt, X, Res);   // Res = A x0
+  xpay(Res, -1.0, B);  // Res = b - A x0
+  mask(Res);
+  const double r0 = std::sqrt(dot(Res, Res));
+  precondition(Res, Z);
+  xpay(P, 0.0, Z);  // P = Z
+  double rz = dot(Res, Z);
+  int it = 0;
+  double rn = r0;
+  while (rn > tol_ * r0 && rn > 0.0) {
+    if (it == max_iter_) {
+      Index worst = f_coupled_.empty() ? 0 : f_coupled_[0];
+      for (const Index i : f_coupled_)
+        if (fv_[Res][i].norm() > fv_[Res][worst].norm()) worst = i;
+      throw RunError(kKey, fluid_->id()[worst],
+                     "implicit Darcy drag solve did not converge in " + std::to_string(max_iter_) +
+                         " iterations (relative residual " + fmt(rn / r0) + "); raise " +
+                         std::string(kPtr) + "/max_iterations or lower /time/dt_max");
+    }
+    apply(dt, P, Q);
+    const double pq = dot(P, Q);
+    if (!(pq > 0.0))
+      throw RunError(kKey, -1,
+                     "implicit Darcy drag solve broke down (p.Ap = " + fmt(pq) +
+                         "): a velocity or a pair weight is not finite");
+    const double alpha = rz / pq;
+    axpy(X, alpha, P);
+    axpy(Res, -alpha, Q);
+    mask(Res);
+    rn = std::sqrt(dot(Res, Res));
+    precondition(Res, Z);
+    const double rz_new = dot(Res, Z);
+    xpay(P, rz_new / rz, Z);
+    rz = rz_new;
+    ++it;
+  }
+  iterations_ += it;
+  max_iterations_seen_ = std::max<long long>(max_iterations_seen_, it);
+}
+
+// The exact solve where every coupled solid is a rigid body. A fluid particle's row reads
+// d_i x_i - sum_p w_p J_p q_b(p) = b_i (w_p = dt theta_p c_p, J_p q = V + Omega x r_p the
+// solid particle's velocity), so x_i = (b_i + sum_p w_p J_p q_b(p)) / d_i exactly. Put into the
+// bodies' rows, M_b q_b + sum_p w_p J_p^T (J_p q_b - x_f(p)) = B_b, this leaves the Schur
+// complement: (M + sum_p w_p J_p^T J_p - sum_i G_i G_i^T / d_i) q = B + sum_i G_i b_i / d_i with
+// G_i = sum_{p of i} w_p E_b(p)^T J_p^T, symmetric positive definite and of size (D + R) per
+// body (3 in 2D, 6 in 3D). Locked axes (and a body's spin where it may not rotate) are rows of
+// the identity with zero right-hand side, as mask() sets them.
+template <int D>
+void Darcy<D>::solve_rigid(double dt) {
+  constexpr int nr = R::RowsAtCompileTime;
+  constexpr int nb = D + nr;
+  using Jac = Eigen::Matrix<double, D, nb>;
+  std::vector<int> first(solids_.size(), -1);  // each coupled body's first unknown
+  int n = 0;
+  for (std::size_t k = 0; k < solids_.size(); ++k)
+    if (!solids_[k].coupled.empty()) {
+      first[k] = n;
+      n += nb;
+    }
+  auto jacobian = [&](const Pair& pr) {
+    const Solid& S = solids_[pr.k];
+    const V r = S.set->position()[pr.j] - S.set->rigid.X;
+    Jac J;
+    J.template leftCols<D>().setIdentity();
+    if constexpr (D == 2) {
+      J(0, 2) = -r.y();
+      J(1, 2) = r.x();
+    } else {
+      J.template rightCols<3>() << 0, r.z(), -r.y(), -r.z(), 0, r.x(), r.y(), -r.x(), 0;
+    }
+    return J;
+  };
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
+  for (std::size_t k = 0; k < solids_.size(); ++k) {
+    const Solid& S = solids_[k];
+    if (first[k] < 0) continue;
+    const int o = first[k];
+    A.block(o, o, D, D).diagonal().setConstant(S.set->rigid.mass);
+    A.block(o + D, o + D, nr, nr) = S.inertia;
+    rhs.segment(o, D) = S.bv[B];
+    rhs.segment(o + D, nr) = S.bw[B];
+    for (const Index t : S.body_pairs) {
+      const Pair& pr = pairs_[t];
+      const Jac J = jacobian(pr);
+      A.block(o, o, nb, nb) += dt * pr.theta * pr.c * J.transpose() * J;
+    }
+  }
+  // The fluid's share, in the fixed order of f_coupled_ (a short sequential loop: only the
+  // fluid particles next to a body).
+  Eigen::MatrixXd G(n, D);
+  for (const Index i : f_coupled_) {
+    G.setZero();
+    for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
+      const Pair& pr = pairs_[p];
+      G.middleRows(first[pr.k], nb) += dt * pr.theta * pr.c * jacobian(pr).transpose();
+    }
+    A.noalias() -= G * G.transpose() / fdiag_[i];
+    rhs.noalias() += G * fv_[B][i] / fdiag_[i];
+  }
+  for (std::size_t k = 0; k < solids_.size(); ++k) {
+    if (first[k] < 0) continue;
+    const Solid& S = solids_[k];
+    for (int d = 0; d < nb; ++d) {
+      const bool locked = d < D ? !S.free_axis[d] : !S.spin;
+      if (!locked) continue;
+      const int row = first[k] + d;
+      A.row(row).setZero();
+      A.col(row).setZero();
+      A(row, row) = 1.0;
+      rhs[row] = 0.0;
+    }
+  }
+  const Eigen::VectorXd q = A.ldlt().solve(rhs);
+  if (!q.allFinite())
+    throw RunError(kKey, -1,
+                   "direct Darcy drag solve failed (a velocity or a pair weight is not finite)");
+  for (std::size_t k = 0; k < solids_.size(); ++k) {
+    if (first[k] < 0) continue;
+    solids_[k].bv[X] = q.segment(first[k], D);
+    solids_[k].bw[X] = q.segment(first[k] + D, nr);
+  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, f_coupled_.size(), 2048),
+                    [&](const auto& r) {
+                      for (std::size_t q_ = r.begin(); q_ != r.end(); ++q_) {
+                        const Index i = f_coupled_[q_];
+                        V y = fv_[B][i];
+                        for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
+                          const Pair& pr = pairs_[p];
+                          y += dt * pr.theta * pr.c * solid_velocity(solids_[pr.k], pr.j, X);
+                        }
+                        fv_[X][i] = y / fdiag_[i];
+                      }
+                    });
+}
+
 template <int D>
 void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
   if (dt > 0.0) remove_drift_drag(dt);
@@ -715,46 +862,16 @@ void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
     S.bw[B] = S.inertia * S.bw[X] + tb;
   }
 
-  // Preconditioned conjugate gradients on (M + dt L_theta) x = b.
-  apply(dt, X, Res);   // Res = A x0
-  xpay(Res, -1.0, B);  // Res = b - A x0
-  mask(Res);
-  const double r0 = std::sqrt(dot(Res, Res));
-  precondition(Res, Z);
-  xpay(P, 0.0, Z);  // P = Z
-  double rz = dot(Res, Z);
-  int it = 0;
-  double rn = r0;
-  while (rn > tol_ * r0 && rn > 0.0) {
-    if (it == max_iter_) {
-      Index worst = f_coupled_.empty() ? 0 : f_coupled_[0];
-      for (const Index i : f_coupled_)
-        if (fv_[Res][i].norm() > fv_[Res][worst].norm()) worst = i;
-      throw RunError(kKey, fluid_->id()[worst],
-                     "implicit Darcy drag solve did not converge in " + std::to_string(max_iter_) +
-                         " iterations (relative residual " + fmt(rn / r0) + "); raise " +
-                         std::string(kPtr) + "/max_iterations or lower /time/dt_max");
-    }
-    apply(dt, P, Q);
-    const double pq = dot(P, Q);
-    if (!(pq > 0.0))
-      throw RunError(kKey, -1,
-                     "implicit Darcy drag solve broke down (p.Ap = " + fmt(pq) +
-                         "): a velocity or a pair weight is not finite");
-    const double alpha = rz / pq;
-    axpy(X, alpha, P);
-    axpy(Res, -alpha, Q);
-    mask(Res);
-    rn = std::sqrt(dot(Res, Res));
-    precondition(Res, Z);
-    const double rz_new = dot(Res, Z);
-    xpay(P, rz_new / rz, Z);
-    rz = rz_new;
-    ++it;
+  bool all_rigid = true;
+  for (const auto& S : solids_)
+    all_rigid = all_rigid && (S.rigid || S.coupled.empty());
+  if (direct_ && all_rigid) {
+    solve_rigid(dt);
+    ++direct_solves_;
+  } else {
+    solve_pcg(dt);
   }
   ++solves_;
-  iterations_ += it;
-  max_iterations_seen_ = std::max<long long>(max_iterations_seen_, it);
 
   // Momentum: the true residual's sum over the translational rows is the momentum the
   // truncated solve lost; give it back to the coupled fluid (a uniform shift of size ~tolerance,
@@ -855,6 +972,7 @@ Json Darcy<D>::info() const {
               {"max_pair_rate_dt", z_max_},
               {"max_pairs", pairs_max_},
               {"solves", solves_},
+              {"direct_solves", direct_solves_},
               {"mean_iterations",
                solves_ ? static_cast<double>(iterations_) / static_cast<double>(solves_) : 0.0},
               {"max_iterations", max_iterations_seen_}};
@@ -877,9 +995,13 @@ Json Darcy<D>::save_state() const {
         w.push_back(S.body_spin_drag[d]);
       bodies[S.set->name()] = {{"drag", a}, {"spin_drag", w}};
     }
-  return {{"bodies", bodies},          {"solves", solves_},
-          {"iterations", iterations_}, {"max_iterations", max_iterations_seen_},
-          {"z_max", z_max_},           {"pairs_max", pairs_max_}};
+  return {{"bodies", bodies},
+          {"solves", solves_},
+          {"iterations", iterations_},
+          {"max_iterations", max_iterations_seen_},
+          {"z_max", z_max_},
+          {"pairs_max", pairs_max_},
+          {"direct_solves", direct_solves_}};
 }
 
 template <int D>
@@ -897,6 +1019,7 @@ void Darcy<D>::load_state(const Json& s) {
   max_iterations_seen_ = s.at("max_iterations").get<long long>();
   z_max_ = s.at("z_max").get<double>();
   pairs_max_ = s.at("pairs_max").get<long long>();
+  direct_solves_ = s.value("direct_solves", 0LL);  // absent in checkpoints from before the key
 }
 
 template class Darcy<2>;

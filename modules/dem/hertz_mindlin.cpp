@@ -288,10 +288,17 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) {
 
 // A rigid clump has no internal contacts: its stiffest mode is the whole body (effective mass
 // m_eff = 1 / (1/M + r_max^2 / I_min) with rotation, M without) on the springs of the particles
-// that can touch something, at most those on its surface (N_s of them, a lattice neighbour site
-// empty). Its contact limit is a single particle's times sqrt(m_eff / (N_s m)).
+// that can touch something at once. Its contact limit is a single particle's times
+// sqrt(m_eff / (N m)) with N the number of those springs along the stiffest free direction:
+// - a clump that does not rotate keeps its shape's orientation, so a flat wall touches at most
+//   the particles extreme along the wall's normal (a face of the lattice) and a wall vertex at
+//   most one (the clump's particles are 2 r apart). The springs of all walls together give the
+//   stiffness matrix K = sum_w N_w n_w n_w^T on the translation axes the clump is free to move
+//   along, and N is K's largest eigenvalue (every subset of the walls is stiffer by no more);
+// - a clump that rotates, or that can touch another solid set, may meet anything with any
+//   particle on its surface: N = N_s (a lattice neighbour site empty). N never exceeds N_s.
 template <int D>
-double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s) const {
+double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s, std::size_t material) const {
   const auto& x = s.position();
   const auto& m = s.mass();
   const std::size_t n = s.size();
@@ -325,6 +332,45 @@ double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s) const {
       }
     surface += open;
   }
+  double springs = static_cast<double>(std::max<std::size_t>(surface, 1));
+  bool other_solid = false;
+  for (std::size_t b = 0; b + 1 < n_mat_; ++b)
+    other_solid = other_solid || (b != material && law(material, b).E_star != 0);
+  if (!s.rigid.rotate && !other_solid) {
+    // The particles within the largest allowed overlap of the extreme along direction u.
+    auto extreme = [&](const V& u) {
+      double lo = INFINITY;
+      for (std::size_t i = 0; i < n; ++i)
+        lo = std::min(lo, x[i].dot(u));
+      std::size_t count = 0;
+      for (std::size_t i = 0; i < n; ++i)
+        count += x[i].dot(u) <= lo + max_overlap_ * radius_;
+      return static_cast<double>(count);
+    };
+    Eigen::Matrix<double, D, D> K = Eigen::Matrix<double, D, D>::Zero();
+    auto add_wall = [&](const V& normal) {  // either side of the wall
+      K += std::max(extreme(normal), extreme(-normal)) * normal * normal.transpose();
+    };
+    if constexpr (D == 2) {
+      for (const auto& g : segments_) {
+        const Vec<2> t = (g.b - g.a).normalized();
+        add_wall(Vec<2>(-t[1], t[0]));
+      }
+      K += static_cast<double>(vertices_.size()) * Eigen::Matrix2d::Identity();
+    } else {
+      for (const auto& f : faces_)
+        add_wall(V::Unit(f.axis));
+    }
+    for (int d = 0; d < D; ++d)
+      if (!s.rigid.translate[d]) {
+        K.row(d).setZero();
+        K.col(d).setZero();
+      }
+    const double largest =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, D, D>>(K).eigenvalues()[D - 1];
+    if (largest <= 0) return INFINITY;  // nothing it can move against: no contact limit
+    springs = std::min(springs, largest);
+  }
   double m_eff = M;
   if (s.rigid.rotate) {
     double r2 = 0;
@@ -346,7 +392,7 @@ double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s) const {
       I_min = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(I).eigenvalues()[0];
     m_eff = 1.0 / (1.0 / M + r2 / I_min);
   }
-  return std::sqrt(m_eff / (static_cast<double>(std::max<std::size_t>(surface, 1)) * m_max));
+  return std::sqrt(m_eff / (springs * m_max));
 }
 
 template <int D>
@@ -375,7 +421,7 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
       inertia[i] = 0.4 * s->mass()[i] * radius_ * radius_;
     ss.t_rayleigh = std::numbers::pi * radius_ * std::sqrt(rho_eff / ss.material.G) /
                     (0.1631 * ss.material.nu + 0.8766);
-    if (s->rigid.enabled) ss.t_rayleigh *= rigid_factor(*s);
+    if (s->rigid.enabled) ss.t_rayleigh *= rigid_factor(*s, k);
     solids_.push_back(std::move(ss));
   }
 }

@@ -126,7 +126,7 @@ class HertzMindlin final : public Module<D> {
     double t_rayleigh;
   };
   const PairLaw& law(std::size_t a, std::size_t b) const { return laws_[a * n_mat_ + b]; }
-  double rigid_factor(const ParticleSet<D>& s) const;
+  double rigid_factor(const ParticleSet<D>& s, std::size_t material) const;
 
   std::vector<Material> materials_;  // the solid sets in solid_names_ order, then the walls
   double dx_, radius_, max_overlap_, thickness_, release_time_ = 0;
