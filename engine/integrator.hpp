@@ -107,9 +107,8 @@ class LeapfrogKDK {
       });
       if (s.rigid.enabled) kick_rigid(sc, s, dt);
     }
-    // Stiff terms (the Darcy drag) are solved implicitly, together with the accelerations above.
-    for (auto& m : sc.modules)
-      if (m->has_velocity_solve()) m->velocity_solve(sc, dt);
+    // Stiff terms (the Darcy drag) are solved implicitly after this, on the kicked velocities:
+    // each module's velocity_solve is a node of its own after the kick (Simulation::build_graph).
   }
 
   // Rigid-body kinematics, shared with modules that solve for a body's velocity.

@@ -108,6 +108,19 @@ void Simulation<D>::build_graph() {
   graph_.add(
       "integrator/kick", GraphLevel::Kick, [this] { integrator_.kick(*scene_, first_evaluation_); },
       accelerations);
+  // The implicit velocity solves (the Darcy drag), each in its own node so node_seconds shows
+  // its cost apart from the kick's. They write every velocity: two would be refused at build.
+  std::vector<std::string> velocities;
+  for (const auto& s : sc.sets)
+    velocities.push_back(s->name() + "/velocity");
+  for (auto& m : sc.modules) {
+    Module<D>* raw = m.get();
+    if (raw->has_velocity_solve())
+      graph_.add(
+          raw->key() + ":solve", GraphLevel::Solve,
+          [this, raw] { raw->velocity_solve(*scene_, first_evaluation_ ? 0.0 : scene_->dt); },
+          velocities);
+  }
   graph_.build(opt_.sequential_nodes);
 }
 

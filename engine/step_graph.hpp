@@ -21,7 +21,14 @@
 
 namespace upm {
 
-enum class GraphLevel : int { Drift = 0, Neighbours = 1, PrePass = 2, Physics = 3, Kick = 4 };
+enum class GraphLevel : int {
+  Drift = 0,
+  Neighbours = 1,
+  PrePass = 2,
+  Physics = 3,
+  Kick = 4,
+  Solve = 5  // implicit velocity solves after the kick (the Darcy drag)
+};
 
 class StepGraph {
  public:
