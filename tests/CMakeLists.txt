@@ -76,3 +76,21 @@ add_test(NAME Render.DefaultExtent
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_render.py -v)
 set_tests_properties(Render.DefaultExtent PROPERTIES LABELS unit TIMEOUT 120 SKIP_RETURN_CODE 77
                      ENVIRONMENT "UPM_ENGINE_EXE=$<TARGET_FILE:upm-engine>")
+
+# NTHMP benchmark 5 (configs/nthmp_bp5_d10mm.json) at the four gauges, measured with
+# tools/granular_slide.py (Debian's python3). At the shipped 5 mm with the bands of the benchmark's
+# comparison (crest 15 %, arrival 0.05 s, trough 25 %; label validation, about 4 minutes on 2
+# cores). At 10 mm in the default suite (about 40 s) with the bands that spacing meets with a margin
+# for the single-run scatter (about 7 % at WG1, docs/granular_slides.md): crest 30 % (measured up
+# to +22 %), arrival 0.1 s (up to -0.075 s), trough 70 % (up to +51 %); a linear drag in place of
+# Ergun's (crests 45-53 % low) or a broken gauge fails it.
+add_test(NAME GranularSlide.ReducedResolution
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_granular_slide.py
+                 --spacing 0.01 --crest 0.30 --arrival 0.10 --trough 0.70)
+set_tests_properties(GranularSlide.ReducedResolution PROPERTIES LABELS coupling TIMEOUT 900
+                     ENVIRONMENT "UPM_ENGINE_EXE=$<TARGET_FILE:upm-engine>")
+add_test(NAME GranularSlide.AgainstViroulet2014
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_granular_slide.py
+                 --spacing 0.005 --crest 0.15 --arrival 0.05 --trough 0.25)
+set_tests_properties(GranularSlide.AgainstViroulet2014 PROPERTIES LABELS validation TIMEOUT 3600
+                     ENVIRONMENT "UPM_ENGINE_EXE=$<TARGET_FILE:upm-engine>")

@@ -18,7 +18,7 @@ if [[ "$what" == asan || "$what" == all ]]; then
   ASAN_OPTIONS=detect_leaks=${UPM_LSAN:-1}:halt_on_error=1 LSAN_OPTIONS=suppressions=$PWD/tools/lsan.supp \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan -L "unit|coupling" --output-on-failure -j"$jobs" \
-    -E "ThreadCount|EveryShippedScene|DamBreak|ScottRussell|DarcyFloating|CoupledScene"
+    -E "ThreadCount|EveryShippedScene|DamBreak|ScottRussell|GranularSlide|DarcyFloating|CoupledScene"
 fi
 if [[ "$what" == tsan || "$what" == all ]]; then
   # oneTBB itself instrumented (Debian's is not): built once from Debian's source package.

@@ -689,17 +689,35 @@ void Darcy<D>::solve_rigid(double dt) {
       A.block(o, o, nb, nb) += dt * pr.theta * pr.c * J.transpose() * J;
     }
   }
-  // The fluid's share, in the fixed order of f_coupled_ (a short sequential loop: only the
-  // fluid particles next to a body).
-  Eigen::MatrixXd G(n, D);
-  for (const Index i : f_coupled_) {
-    G.setZero();
-    for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
-      const Pair& pr = pairs_[p];
-      G.middleRows(first[pr.k], nb) += dt * pr.theta * pr.c * jacobian(pr).transpose();
+  // The fluid's share, summed in a fixed order (deterministic for any thread count).
+  if (n == nb) {  // one body (the common case): fixed-size terms [-G G^T / d | G b / d]
+    using Term = Eigen::Matrix<double, nb, nb + 1>;
+    const Term sum =
+        deterministic_accumulate(f_coupled_.size(), Term(Term::Zero()), [&](std::size_t q) {
+          const Index i = f_coupled_[q];
+          Eigen::Matrix<double, nb, D> g = Eigen::Matrix<double, nb, D>::Zero();
+          for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
+            const Pair& pr = pairs_[p];
+            g += dt * pr.theta * pr.c * jacobian(pr).transpose();
+          }
+          Term t;
+          t.template leftCols<nb>() = -(g * g.transpose()) / fdiag_[i];
+          t.col(nb) = g * fv_[B][i] / fdiag_[i];
+          return t;
+        });
+    A += sum.template leftCols<nb>();
+    rhs += sum.col(nb);
+  } else {  // several bodies, coupled through the fluid particles they share
+    Eigen::MatrixXd G(n, D);
+    for (const Index i : f_coupled_) {
+      G.setZero();
+      for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
+        const Pair& pr = pairs_[p];
+        G.middleRows(first[pr.k], nb) += dt * pr.theta * pr.c * jacobian(pr).transpose();
+      }
+      A.noalias() -= G * G.transpose() / fdiag_[i];
+      rhs.noalias() += G * fv_[B][i] / fdiag_[i];
     }
-    A.noalias() -= G * G.transpose() / fdiag_[i];
-    rhs.noalias() += G * fv_[B][i] / fdiag_[i];
   }
   for (std::size_t k = 0; k < solids_.size(); ++k) {
     if (first[k] < 0) continue;
