@@ -51,6 +51,8 @@ class NeighbourGrid {
 
   double cell_size() const { return cell_size_; }
   std::size_t cell_count() const { return ncells_; }
+  // Cells of one plane of constant last coordinate (a row in 2D): cells are numbered x fastest.
+  std::size_t plane_cells() const { return ncells_ / static_cast<std::size_t>(n_[D - 1]); }
 
   bool inside(const V& x) const {
     for (int d = 0; d < D; ++d)

@@ -422,32 +422,47 @@ TEST(DarcyMomentum, FreeCoupledRunConservesMomentum) {
   EXPECT_LT(momentum_error(false, nullptr), 1e-10);  // a rigid body outside the water
 }
 
-// The exact rigid-body solve against conjugate gradients: a spinning box moving through water,
-// the permeability set for the largest pair rate x dt near 0.1, 10 and 1000. The direct solve
-// takes no iterations, conserves momentum to round-off and gives the velocities PCG converges
-// to (its tolerance 1e-13 here: the two differ by less than 1e-8 of the speeds).
+// The exact rigid-body solve against conjugate gradients: a box moving through water, the
+// permeability set for the largest pair rate x dt near 0.1, 10 and 1000; in 2D free and spinning,
+// and as a piston (vertical only, not spinning, with a sideways velocity it keeps); in 3D free and
+// spinning. The direct solve takes no iterations, conserves momentum to round-off and gives the
+// velocities PCG converges to (its tolerance 1e-13 here: within 1e-8 of the speeds).
 struct BoxRun {
-  std::vector<Vec<2>> fluid_v;
-  Vec<2> box_v;
-  double box_w, momentum_error, rate_dt, iterations;
-  long long direct;
+  std::vector<double> fluid_v, box;  // fluid velocities by id; the box's V and Omega
+  double momentum_error = 0, rate_dt = 0, iterations = 0;
+  long long direct = 0;
 };
 
-BoxRun box_through_water(double K, const std::string& solver) {
-  Json doc = base_scene(0.01, {-0.5, -0.5}, {0.7, 0.5}, 0.02, 1e-3);
-  doc["sets"]["fluid"] = {{"density", 1000.0},
-                          {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.2, 0.2}}}}}};
-  doc["sets"]["box"] = {
-      {"density", 816.0},
-      {"blocks", {{{"min", {0.12, 0.1}}, {"max", {0.24, 0.16}}, {"velocity", {-1.0, 0.5}}}}},
-      {"rigid", {{"translation", "free"}, {"rotation", true}}}};
+template <int D>
+BoxRun box_through_water(double K, const std::string& solver, const std::string& translation,
+                         bool rotation) {
+  const double dx = D == 2 ? 0.01 : 0.02;
+  auto vec = [](std::initializer_list<double> two, double z) {
+    Json a = Json::array();
+    for (double c : two)
+      a.push_back(c);
+    if (D == 3) a.insert(a.begin() + 1, z);  // (x, y, z): the 2D pair's second value is z
+    return a;
+  };
+  Json doc = base_scene(dx, vec({-0.5, -0.5}, -0.3), vec({0.7, 0.5}, 0.3), 0.02, 1e-3);
+  doc["dimension"] = D;
+  doc["gravity"] = vec({0.0, -g}, 0.0);
+  doc["sets"]["fluid"] = {
+      {"density", 1000.0},
+      {"blocks", {{{"min", vec({0.0, 0.0}, 0.0)}, {"max", vec({0.2, 0.2}, 0.2)}}}}};
+  doc["sets"]["box"] = {{"density", 816.0},
+                        {"blocks",
+                         {{{"min", vec({0.12, 0.1}, 0.06)},
+                           {"max", vec({0.24, 0.16}, 0.12)},
+                           {"velocity", vec({-1.0, 0.5}, 0.3)}}}},
+                        {"rigid", {{"translation", translation}, {"rotation", rotation}}}};
   doc["modules"]["sph"]["wcsph"] = Json::object();
   doc["modules"]["coupling"]["darcy"] = {
       {"permeability", K}, {"solver", solver}, {"tolerance", 1e-13}};
   const Registry& reg = registry();
-  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
-  auto momentum = [](const Scene<2>& sc) {
-    Vec<2> p = Vec<2>::Zero();
+  Simulation<D> sim(build_scene<D>(resolve_config(doc, reg), reg), {});
+  auto momentum = [](const Scene<D>& sc) {
+    Vec<D> p = Vec<D>::Zero();
     double m = 0;
     for (const auto& s : sc.sets)
       for (std::size_t i = 0; i < s->size(); ++i) {
@@ -457,9 +472,9 @@ BoxRun box_through_water(double K, const std::string& solver) {
     return std::make_pair(p, m);
   };
   const auto [p0, mass] = momentum(sim.scene());
-  BoxRun out{};
-  sim.after_step = [&](const Scene<2>& sc) {
-    const Vec<2> expect = p0 + mass * sc.time * sc.gravity;
+  BoxRun out;
+  sim.after_step = [&](const Scene<D>& sc) {
+    const Vec<D> expect = p0 + mass * sc.time * sc.gravity;
     out.momentum_error =
         std::max(out.momentum_error, (momentum(sc).first - expect).norm() / p0.norm());
   };
@@ -469,43 +484,64 @@ BoxRun box_through_water(double K, const std::string& solver) {
   out.iterations = info["mean_iterations"].get<double>();
   out.direct = info["direct_solves"].get<long long>();
   const auto& f = *sim.scene().find("fluid");
-  std::vector<std::pair<Id, Vec<2>>> byid;
+  std::vector<std::pair<Id, Vec<D>>> byid;
   for (std::size_t i = 0; i < f.size(); ++i)
     byid.emplace_back(f.id()[i], f.velocity()[i]);
   std::sort(byid.begin(), byid.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& [id, v] : byid)
-    out.fluid_v.push_back(v);
+    for (int d = 0; d < D; ++d)
+      out.fluid_v.push_back(v[d]);
   const auto& b = sim.scene().find("box")->rigid;
-  out.box_v = b.V;
-  out.box_w = b.Omega[0];
+  for (int d = 0; d < D; ++d)
+    out.box.push_back(b.V[d]);
+  for (int d = 0; d < b.Omega.size(); ++d)
+    out.box.push_back(b.Omega[d]);
   return out;
 }
 
-TEST(DarcyRigidSolve, DirectMatchesPcgWithNoIterationsAtAnyRate) {
-  for (const double K : {2.4e-2, 2.4e-4, 2.4e-6}) {  // rate x dt about 0.1, 10, 1000
-    const BoxRun d = box_through_water(K, "direct"), c = box_through_water(K, "pcg");
-    const double dv = (d.box_v - c.box_v).norm() / c.box_v.norm();
-    const double dw = std::abs(d.box_w - c.box_w) / std::max(std::abs(c.box_w), 1e-3);
-    double df = 0, vmax = 0;
-    for (std::size_t i = 0; i < c.fluid_v.size(); ++i) {
-      df = std::max(df, (d.fluid_v[i] - c.fluid_v[i]).norm());
-      vmax = std::max(vmax, c.fluid_v[i].norm());
+template <int D>
+void direct_against_pcg(const std::string& translation, bool rotation) {
+  for (const double K : {2.4e-2, 2.4e-4, 2.4e-6}) {  // rate x dt about 0.1, 10, 1000 (2D)
+    const BoxRun d = box_through_water<D>(K, "direct", translation, rotation),
+                 c = box_through_water<D>(K, "pcg", translation, rotation);
+    double db = 0, scale = 0, df = 0, vmax = 0;
+    for (std::size_t k = 0; k < c.box.size(); ++k) {
+      db = std::max(db, std::abs(d.box[k] - c.box[k]));
+      scale = std::max(scale, std::abs(c.box[k]));
+    }
+    for (std::size_t k = 0; k < c.fluid_v.size(); ++k) {
+      df = std::max(df, std::abs(d.fluid_v[k] - c.fluid_v[k]));
+      vmax = std::max(vmax, std::abs(c.fluid_v[k]));
     }
     std::printf(
-        "K %g: pair rate dt %.3g; PCG %.3g iterations per step, direct %.3g (%lld solves); box "
-        "velocity differs by %.2g, spin %.2g, fluid %.2g of the largest speed; momentum %.2g / "
+        "%dD %s%s, K %g: pair rate dt %.3g; PCG %.3g iterations per step, direct %.3g (%lld "
+        "solves); box V, Omega differ by %.2g, fluid by %.2g of the largest; momentum %.2g / "
         "%.2g\n",
-        K, d.rate_dt, c.iterations, d.iterations, d.direct, dv, dw, df / vmax, d.momentum_error,
-        c.momentum_error);
+        D, translation.c_str(), rotation ? " spinning" : "", K, d.rate_dt, c.iterations,
+        d.iterations, d.direct, db / scale, df / vmax, d.momentum_error, c.momentum_error);
     EXPECT_GT(d.direct, 0);
     EXPECT_EQ(d.iterations, 0.0);
     EXPECT_EQ(c.direct, 0);
-    EXPECT_LT(dv, 1e-8);
-    EXPECT_LT(dw, 1e-8);
+    EXPECT_LT(db, 1e-8 * scale);
     EXPECT_LT(df, 1e-8 * vmax);
-    EXPECT_LT(d.momentum_error, 1e-10);
+    // A body held on an axis takes the constraint's force: momentum holds for a free one only.
+    if (translation == "free") {
+      EXPECT_LT(d.momentum_error, 1e-10);
+    }
   }
+}
+
+TEST(DarcyRigidSolve, DirectMatchesPcgWithNoIterationsAtAnyRate) {
+  direct_against_pcg<2>("free", true);
+}
+
+TEST(DarcyRigidSolve, LockedAxesKeepTheirVelocity) {
+  direct_against_pcg<2>("vertical", false);
+}
+
+TEST(DarcyRigidSolve, DirectMatchesPcgIn3D) {
+  direct_against_pcg<3>("free", true);
 }
 
 // A low-permeability clump lighter than water (816 kg/m^3, 40 dx tall, K = 1e-5 m/s) floats at

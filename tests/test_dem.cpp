@@ -281,9 +281,9 @@ TEST(BlockOnIncline, SlidesAboveWithCoulombAcceleration) {
 }
 
 // A non-rotating clump falling vertically onto the floor: its contact limit is set by the grains
-// of its bottom face (the only ones that can touch the floor), not by its whole surface, and at
-// the default cfl that step resolves the impact: the rebound speed agrees with a run at a ten
-// times smaller step.
+// of its bottom face (the only ones that can touch the floor; the side walls are out of its
+// reach), not by its whole surface, and at the default cfl that step resolves the impact: the
+// rebound speed agrees with a run at a ten times smaller step.
 struct Drop {
   double dt, v_in, v_out;
 };
@@ -294,6 +294,7 @@ Drop drop_block(double height, double cfl) {
   erase_key(doc["sets"]["grains"], "points");
   doc["sets"]["grains"]["blocks"] = {{{"min", {-0.1, 0.01}}, {"max", {0.1, 0.01 + height}}}};
   doc["sets"]["grains"]["rigid"] = {{"translation", "vertical"}, {"rotation", false}};
+  doc["domain"]["max"][1] = 0.6;  // room for the tallest block
   doc["time"]["cfl"] = cfl;
   auto sim = make_sim<2>(doc);
   Drop r{0, 0, 0};
@@ -314,7 +315,9 @@ TEST(ClumpContactLimit, ScalesByTheFaceThatCanTouch) {
   const Drop low = drop_block(0.04, 0.2), tall = drop_block(0.16, 0.2);
   std::cout << "dt " << low.dt << " / " << tall.dt << " s\n";
   EXPECT_NEAR(tall.dt / low.dt, 2.0, 1e-9);
-  for (const double height : {0.04, 0.16}) {
+  // Up to 48 grains high: mass per bottom spring 40 grains', about that of the Scott Russell box
+  // (3 480 / 64): a heavier clump presses its springs deeper, where Hertz contacts are stiffer.
+  for (const double height : {0.04, 0.16, 0.48}) {
     const Drop a = drop_block(height, 0.2), b = drop_block(height, 0.02);
     std::cout << "height " << height << " m: impact " << a.v_in << " m/s, rebound " << a.v_out
               << " (cfl 0.2) / " << b.v_out << " (cfl 0.02) m/s\n";

@@ -181,6 +181,60 @@ TEST(Momentum, CollidingBlocksConserveIt) {
   EXPECT_LT(left1[0], 0.5 * left0[0]);  // the blocks did collide
 }
 
+// 3D: the pair loop's blocks are whole cell planes (so the scatter buffers stay near 2 n; with
+// blocks of a fixed rank count they reach a plane ahead each, n^(5/3) in all). Two blocks of
+// water meeting head-on across many planes, no walls, no gravity: total momentum to round-off,
+// the same positions bit for bit on 1, 2 and 3 threads, and the buffers within 2.5 n.
+TEST(Momentum, CollidingBlocks3DConserveItOnAnyThreadCount) {
+  auto run = [](int threads) {
+    Json doc = load_shipped("ballistic.json");
+    apply_override(doc, "/dimension=3");
+    apply_override(doc, "/gravity=[0,0,0]");
+    apply_override(doc, "/spacing=0.01");
+    apply_override(doc, "/time/end=0.03");
+    apply_override(doc, "/domain={\"min\":[-1,-1,-1],\"max\":[1.6,1,1]}");
+    apply_override(doc,
+                   "/sets/fluid/blocks=[{\"min\":[0,0,0],\"max\":[0.2,0.1,0.1],"
+                   "\"velocity\":[1,0,0]},{\"min\":[0.21,0.01,0.02],\"max\":[0.41,0.11,0.12],"
+                   "\"velocity\":[-1,0.25,0]}]");
+    // Free blocks without gravity draw their surface particles together (tension at a free
+    // surface, 3D more than 2D); the pairing guard is for accuracy, this test is for the sums.
+    apply_override(doc, "/modules={\"sph\":{\"wcsph\":{\"c0\":40,\"max_paired_fraction\":0.9}}}");
+    tbb::global_control control(tbb::global_control::max_allowed_parallelism, threads);
+    const Registry& reg = modules::registry();
+    Simulation<3> sim(build_scene<3>(resolve_config(doc, reg), reg), {});
+    const auto& f = *sim.scene().find("fluid");
+    auto momentum = [&] {
+      Vec<3> p = Vec<3>::Zero();
+      double scale = 0;
+      for (std::size_t i = 0; i < f.size(); ++i) {
+        p += f.mass()[i] * f.velocity()[i];
+        scale += f.mass()[i] * f.velocity()[i].norm();
+      }
+      return std::pair{p, scale};
+    };
+    const auto [p0, scale] = momentum();
+    const RunReport rep = sim.run();
+    std::map<Id, Vec<3>> x;
+    for (std::size_t i = 0; i < f.size(); ++i)
+      x[f.id()[i]] = f.position()[i];
+    const double buffer =
+        rep.summary["modules"]["sph/wcsph"]["scatter_buffer_per_particle"].get<double>();
+    return std::tuple{x, (momentum().first - p0).norm() / scale, buffer};
+  };
+  const auto [one, error, buffer] = run(1);
+  std::cout << "3D colliding blocks: |p1 - p0| / sum m|v| = " << error << ", buffers " << buffer
+            << " n\n";
+  EXPECT_LT(error, 1e-12);
+  EXPECT_LE(buffer, 2.5);
+  for (const int threads : {2, 3}) {
+    const auto other = std::get<0>(run(threads));
+    ASSERT_EQ(one.size(), other.size());
+    for (const auto& [id, x] : one)
+      ASSERT_EQ(x, other.at(id)) << "particle " << id << ", " << threads << " threads";
+  }
+}
+
 TEST(DamBreak, Small3DRunsStable) {
   Json doc = load_shipped("dam_break.json");
   const double a = 0.05715, dx = a / 10;

@@ -647,7 +647,7 @@ void Darcy<D>::solve_pcg(double dt) {
 // complement: (M + sum_p w_p J_p^T J_p - sum_i G_i G_i^T / d_i) q = B + sum_i G_i b_i / d_i with
 // G_i = sum_{p of i} w_p E_b(p)^T J_p^T, symmetric positive definite and of size (D + R) per
 // body (3 in 2D, 6 in 3D). Locked axes (and a body's spin where it may not rotate) are rows of
-// the identity with zero right-hand side, as mask() sets them.
+// the identity that keep their present value, as PCG (whose mask() zeroes their updates) does.
 template <int D>
 void Darcy<D>::solve_rigid(double dt) {
   constexpr int nr = R::RowsAtCompileTime;
@@ -719,6 +719,8 @@ void Darcy<D>::solve_rigid(double dt) {
       rhs.noalias() += G * fv_[B][i] / fdiag_[i];
     }
   }
+  // A locked component keeps the value it has (mask() leaves it alone in PCG): a body may be
+  // given a velocity along an axis it may not accelerate on (a piston).
   for (std::size_t k = 0; k < solids_.size(); ++k) {
     if (first[k] < 0) continue;
     const Solid& S = solids_[k];
@@ -726,10 +728,12 @@ void Darcy<D>::solve_rigid(double dt) {
       const bool locked = d < D ? !S.free_axis[d] : !S.spin;
       if (!locked) continue;
       const int row = first[k] + d;
+      const double value = d < D ? S.bv[X][d] : S.bw[X][d - D];
+      rhs -= A.col(row) * value;
       A.row(row).setZero();
       A.col(row).setZero();
       A(row, row) = 1.0;
-      rhs[row] = 0.0;
+      rhs[row] = value;
     }
   }
   const Eigen::VectorXd q = A.ldlt().solve(rhs);

@@ -290,13 +290,18 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) {
 // m_eff = 1 / (1/M + r_max^2 / I_min) with rotation, M without) on the springs of the particles
 // that can touch something at once. Its contact limit is a single particle's times
 // sqrt(m_eff / (N m)) with N the number of those springs along the stiffest free direction:
-// - a clump that does not rotate keeps its shape's orientation, so a flat wall touches at most
-//   the particles extreme along the wall's normal (a face of the lattice) and a wall vertex at
-//   most one (the clump's particles are 2 r apart). The springs of all walls together give the
-//   stiffness matrix K = sum_w N_w n_w n_w^T on the translation axes the clump is free to move
-//   along, and N is K's largest eigenvalue (every subset of the walls is stiffer by no more);
-// - a clump that rotates, or that can touch another solid set, may meet anything with any
-//   particle on its surface: N = N_s (a lattice neighbour site empty). N never exceeds N_s.
+// - a clump on the lattice that does not rotate keeps its orientation. A wall along a lattice
+//   axis can touch only particles exposed towards it (their lattice neighbour on that side
+//   empty; this holds for concave clumps and stepped walls too), any other wall any surface
+//   particle, a wall vertex at most one particle (they are 2 r apart). Each contact is a normal
+//   spring and a tangential one (k_t / k_n = 4 G* / E* <= 1), so a wall with normal n and N_w
+//   such particles adds N_w (n n^T + k_t/k_n (I - n n^T)) to the stiffness matrix K, a vertex at
+//   most I. A wall along an axis the clump may not translate along stays at its present distance:
+//   it counts only where a particle already overlaps it (by more than 1e-6 r: below that the
+//   Hertz stiffness, growing as sqrt(overlap), is under 1e-3 of a contact's). N is the largest
+//   eigenvalue of K on the free axes (every subset of the walls is no stiffer);
+// - a clump that rotates, lies off the lattice, or can touch another solid set may meet anything
+//   with any particle on its surface: N = N_s (a lattice neighbour site empty). N <= N_s.
 template <int D>
 double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s, std::size_t material) const {
   const auto& x = s.position();
@@ -336,30 +341,51 @@ double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s, std::size_t materi
   bool other_solid = false;
   for (std::size_t b = 0; b + 1 < n_mat_; ++b)
     other_solid = other_solid || (b != material && law(material, b).E_star != 0);
-  if (!s.rigid.rotate && !other_solid) {
-    // The particles within the largest allowed overlap of the extreme along direction u.
-    auto extreme = [&](const V& u) {
-      double lo = INFINITY;
-      for (std::size_t i = 0; i < n; ++i)
-        lo = std::min(lo, x[i].dot(u));
+  bool lattice = sites.size() == n;  // one particle per site, each on its site's centre
+  for (std::size_t i = 0; i < n && lattice; ++i)
+    for (int d = 0; d < D; ++d)
+      lattice = lattice && std::abs(x[i][d] / dx_ - 0.5 - std::lround(x[i][d] / dx_ - 0.5)) < 1e-6;
+  if (!s.rigid.rotate && !other_solid && lattice) {
+    auto exposed = [&](int axis, int step) {  // particles whose neighbour site at +step is empty
       std::size_t count = 0;
-      for (std::size_t i = 0; i < n; ++i)
-        count += x[i].dot(u) <= lo + max_overlap_ * radius_;
+      for (std::size_t i = 0; i < n; ++i) {
+        auto c = site(x[i]);
+        c[axis] += step;
+        count += !sites.count(c);
+      }
       return static_cast<double>(count);
     };
+    const PairLaw& lw = law(material, n_mat_ - 1);
+    const double kappa = std::min(1.0, 4.0 * lw.G_star / lw.E_star);
+    const Eigen::Matrix<double, D, D> I = Eigen::Matrix<double, D, D>::Identity();
     Eigen::Matrix<double, D, D> K = Eigen::Matrix<double, D, D>::Zero();
-    auto add_wall = [&](const V& normal) {  // either side of the wall
-      K += std::max(extreme(normal), extreme(-normal)) * normal * normal.transpose();
+    // A wall through point p with unit normal nrm.
+    auto add_wall = [&](const V& nrm, const V& p) {
+      int axis = -1;
+      for (int d = 0; d < D; ++d)
+        if (std::abs(nrm[d]) > 1 - 1e-12) axis = d;
+      if (axis >= 0 && !s.rigid.translate[axis]) {
+        bool overlaps = false;
+        for (std::size_t i = 0; i < n && !overlaps; ++i)
+          overlaps = std::abs((x[i] - p).dot(nrm)) < radius_ * (1 - 1e-6);
+        if (!overlaps) return;
+      }
+      const double count =
+          axis < 0 ? static_cast<double>(surface) : std::max(exposed(axis, -1), exposed(axis, 1));
+      K += count * (nrm * nrm.transpose() + kappa * (I - nrm * nrm.transpose()));
     };
     if constexpr (D == 2) {
       for (const auto& g : segments_) {
         const Vec<2> t = (g.b - g.a).normalized();
-        add_wall(Vec<2>(-t[1], t[0]));
+        add_wall(Vec<2>(-t[1], t[0]), g.a);
       }
-      K += static_cast<double>(vertices_.size()) * Eigen::Matrix2d::Identity();
+      K += static_cast<double>(vertices_.size()) * I;
     } else {
-      for (const auto& f : faces_)
-        add_wall(V::Unit(f.axis));
+      for (const auto& f : faces_) {
+        V p = V::Zero();
+        p[f.axis] = f.coord;
+        add_wall(V::Unit(f.axis), p);
+      }
     }
     for (int d = 0; d < D; ++d)
       if (!s.rigid.translate[d]) {

@@ -330,16 +330,33 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   const V g = g_;
   const PairRecord* pk = pack_.data();
 
-  // Blocks of kBlock ranks (a constant: the blocks, and with them every sum, do not depend on the
-  // thread count). A block's buffer covers its ranks and those its half stencils reach beyond it.
+  // Blocks of ranks, fixed by the particles' cells alone (so the blocks, and with them every sum,
+  // do not depend on the thread count). A block's buffer covers its ranks and those its half
+  // stencils reach beyond it: the next row of cells in 2D, the next plane of cells in 3D. 2D:
+  // blocks of kBlock ranks (a row is short). 3D: blocks of whole cell planes (at least kBlock
+  // ranks), so a buffer is its block and at most one plane more and all buffers together stay
+  // below 2 n; with kBlock ranks every block's buffer would reach a plane ahead, n^(5/3) in all.
   constexpr std::size_t kBlock = 512;
-  const std::size_t nb = (n + kBlock - 1) / kBlock;
+  block_start_.assign(1, 0);
+  if constexpr (D == 2) {
+    for (std::size_t e = kBlock; e < n; e += kBlock)
+      block_start_.push_back(e);
+  } else {
+    const std::size_t plane = sc.grid.plane_cells();
+    for (std::size_t c = plane; c < sc.grid.cell_count(); c += plane) {
+      const std::size_t e = cells.cell_start[c];  // the first rank of the plane starting at c
+      if (e >= n) break;
+      if (e - block_start_.back() >= kBlock) block_start_.push_back(e);
+    }
+  }
+  block_start_.push_back(n);
+  const std::size_t nb = n ? block_start_.size() - 1 : 0;
   reach_.resize(nb);
   offset_.resize(nb + 1);
   reach_max_.resize(nb);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 16), [&](const auto& r) {
     for (std::size_t b = r.begin(); b != r.end(); ++b) {
-      const std::size_t s = b * kBlock, e = std::min(n, s + kBlock);
+      const std::size_t s = block_start_[b], e = block_start_[b + 1];
       std::size_t reach = e;
       for (std::size_t c = cells.cell[cells.sorted[s]]; c <= cells.cell[cells.sorted[e - 1]]; ++c)
         reach = std::max<std::size_t>(reach, sc.grid.forward_end(c, cells));
@@ -348,10 +365,12 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   });
   offset_[0] = 0;
   for (std::size_t b = 0; b < nb; ++b) {
-    offset_[b + 1] = offset_[b] + (reach_[b] - b * kBlock);
+    offset_[b + 1] = offset_[b] + (reach_[b] - block_start_[b]);
     reach_max_[b] = std::max(reach_[b], b ? reach_max_[b - 1] : 0);
   }
   sums_.resize(offset_[nb]);
+  if (n)
+    buffer_max_ = std::max(buffer_max_, static_cast<double>(offset_[nb]) / static_cast<double>(n));
 
   // Pass 1: each pair once, in rank order inside each block.
   const double mu_all = tbb::parallel_reduce(
@@ -359,7 +378,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
       [&](const tbb::blocked_range<std::size_t>& r, double mu_max) {
         typename NeighbourGrid<D>::Gathered nbr;
         for (std::size_t b = r.begin(); b != r.end(); ++b) {
-          const std::size_t s = b * kBlock, e = std::min(n, s + kBlock);
+          const std::size_t s = block_start_[b], e = block_start_[b + 1];
           Sum* sum = sums_.data() + offset_[b];  // sum[j - s]: rank j
           std::fill(sum, sum + (reach_[b] - s), Sum{V::Zero(), 0.0, 0});
           for (std::size_t i = s; i < e; ++i) {
@@ -442,7 +461,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
       tbb::blocked_range<std::size_t>(0, nb, 1), Maxima{},
       [&](const tbb::blocked_range<std::size_t>& r, Maxima local) {
         for (std::size_t b = r.begin(); b != r.end(); ++b) {
-          const std::size_t s = b * kBlock, e = std::min(n, s + kBlock);
+          const std::size_t s = block_start_[b], e = block_start_[b + 1];
           std::size_t first = b;  // the earliest block whose buffer reaches into this one
           while (first > 0 && reach_max_[first - 1] > s)
             --first;
@@ -450,7 +469,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
             Sum t = sums_[offset_[b] + (i - s)];
             for (std::size_t o = first; o < b; ++o)
               if (reach_[o] > i) {
-                const Sum& u = sums_[offset_[o] + (i - o * kBlock)];
+                const Sum& u = sums_[offset_[o] + (i - block_start_[o])];
                 t.a += u.a;
                 t.dr += u.dr;
                 t.close |= u.close;
@@ -536,6 +555,7 @@ Json WcSph<D>::info() const {
           {"kernel", kernel_name(kernel_)},
           {"max_mach", mach_max_},
           {"max_paired_fraction", paired_max_},
+          {"scatter_buffer_per_particle", buffer_max_},
           {"density_diffusion", diffusion_ == Diffusion::None      ? "none"
                                 : diffusion_ == Diffusion::Molteni ? "molteni"
                                                                    : "fourtakas"}};
@@ -551,7 +571,8 @@ Json WcSph<D>::save_state() const {
           {"mu_max", mu_max_},
           {"a_max", a_max_},
           {"mach_max", mach_max_},
-          {"paired_max", paired_max_}};
+          {"paired_max", paired_max_},
+          {"buffer_max", buffer_max_}};
 }
 
 template <int D>
@@ -566,6 +587,7 @@ void WcSph<D>::load_state(const Json& s) {
   // Run diagnostics, absent from checkpoints written before they existed.
   mach_max_ = s.value("mach_max", 0.0);
   paired_max_ = s.value("paired_max", 0.0);
+  buffer_max_ = s.value("buffer_max", 0.0);
 }
 
 template class WcSph<2>;

@@ -131,7 +131,9 @@ class WcSph final : public Module<D> {
     std::uint32_t close;
   };
   std::vector<Sum> sums_;
+  std::vector<std::size_t> block_start_;                 // nb + 1 ranks
   std::vector<std::size_t> reach_, offset_, reach_max_;  // per block
+  double buffer_max_ = 0;  // the largest total of the blocks' buffers over the run, per particle
   // Limits from the last compute().
   double c_max_ = 0, mu_max_ = 0, a_max_ = 0;
   // Run maxima: flow speed over c0, fraction of paired particles.
