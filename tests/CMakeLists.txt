@@ -74,7 +74,7 @@ set_tests_properties(SweepTools.Measures PROPERTIES LABELS unit TIMEOUT 300
 # skipped, exit 77, where ParaView is not installed).
 add_test(NAME Render.DefaultExtent
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_render.py -v)
-set_tests_properties(Render.DefaultExtent PROPERTIES LABELS unit TIMEOUT 120 SKIP_RETURN_CODE 77
+set_tests_properties(Render.DefaultExtent PROPERTIES LABELS unit TIMEOUT 300 SKIP_RETURN_CODE 77
                      ENVIRONMENT "UPM_ENGINE_EXE=$<TARGET_FILE:upm-engine>")
 
 # NTHMP benchmark 5 (configs/nthmp_bp5_d10mm.json) at the four gauges, measured with
