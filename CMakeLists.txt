@@ -14,6 +14,16 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 # IEEE semantics are kept on purpose (the run-time guards test for NaN/Inf): never -ffast-math.
 add_compile_options(-Wall -Wextra -fno-math-errno)
 
+# -DUPM_NATIVE=ON builds for this machine's instruction set (-march=native: AVX2 / AVX-512 where the
+# CPU has them); the binary then runs only on CPUs with the same extensions. Off by default, so a
+# build runs on any x86-64. Results differ from the default build in round-off (fused multiply-adds).
+option(UPM_NATIVE "Build for this machine's instruction set (-march=native)" OFF)
+if(UPM_NATIVE)
+  # GCC 12 reports -Wmaybe-uninitialized inside its own avx512fintrin.h through Eigen's packet
+  # code (a false positive in a system header); the default build has no such warning.
+  add_compile_options(-march=native -Wno-maybe-uninitialized)
+endif()
+
 # Sanitizer builds: -DUPM_SANITIZE=address,undefined or -DUPM_SANITIZE=thread (see README).
 set(UPM_SANITIZE "" CACHE STRING "Sanitizers to build with (address,undefined | thread)")
 if(UPM_SANITIZE)
