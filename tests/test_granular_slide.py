@@ -36,8 +36,10 @@ def main():
     ref = {x: gs.measures(s) for x, s in gs.measured().items()}
     failures = []
     with tempfile.TemporaryDirectory() as out:
+        # The shipped scene as a user runs it (its frame interval too: the steps are shortened to
+        # land on the frames, and the collapse is sensitive to such changes, docs/granular_slides.md).
         subprocess.run([engine, "--config", CONFIG, "--set", "/spacing=%g" % a.spacing,
-                        "--set", "/output/interval=2.3", "--threads", "2", "--out", out],
+                        "--threads", "2", "--out", out],
                        check=True, stdout=subprocess.DEVNULL)
         sim = gs.simulated(out)
         for x in gs.GAUGES:
