@@ -370,6 +370,19 @@ TEST(DarcyStillWater, FixedPorousBlockMakesNoSpuriousFlow) {
   EXPECT_LT(with, 1.2 * without);
 }
 
+// Total momentum and mass of every set.
+template <int D>
+std::pair<Vec<D>, double> total_momentum(const Scene<D>& sc) {
+  Vec<D> p = Vec<D>::Zero();
+  double m = 0;
+  for (const auto& s : sc.sets)
+    for (std::size_t i = 0; i < s->size(); ++i) {
+      p += s->mass()[i] * s->velocity()[i];
+      m += s->mass()[i];
+    }
+  return {p, m};
+}
+
 // A free coupled run (no walls): SPH water, loose grains and a spinning rigid box moving
 // through it. Total momentum less the gravity impulse is conserved to round-off. Also with the
 // box still out of the water (no pairs of its own while the grains have theirs).
@@ -389,21 +402,11 @@ double momentum_error(bool box_in_water, Json* info_out) {
   doc["modules"]["coupling"]["darcy"] = {{"permeability", 1e-4}};
   const Registry& reg = registry();
   Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
-  auto momentum = [](const Scene<2>& sc) {
-    Vec<2> p = Vec<2>::Zero();
-    double m = 0;
-    for (const auto& s : sc.sets)
-      for (std::size_t i = 0; i < s->size(); ++i) {
-        p += s->mass()[i] * s->velocity()[i];
-        m += s->mass()[i];
-      }
-    return std::make_pair(p, m);
-  };
-  const auto [p0, mass] = momentum(sim.scene());
+  const auto [p0, mass] = total_momentum(sim.scene());
   double worst = 0;
   sim.after_step = [&](const Scene<2>& sc) {
     const Vec<2> expect = p0 + mass * sc.time * sc.gravity;
-    worst = std::max(worst, (momentum(sc).first - expect).norm() / p0.norm());
+    worst = std::max(worst, (total_momentum(sc).first - expect).norm() / p0.norm());
   };
   const RunReport rep = sim.run();
   if (info_out) *info_out = rep.summary["modules"]["coupling/darcy"];
@@ -461,22 +464,12 @@ BoxRun box_through_water(double K, const std::string& solver, const std::string&
       {"permeability", K}, {"solver", solver}, {"tolerance", 1e-13}};
   const Registry& reg = registry();
   Simulation<D> sim(build_scene<D>(resolve_config(doc, reg), reg), {});
-  auto momentum = [](const Scene<D>& sc) {
-    Vec<D> p = Vec<D>::Zero();
-    double m = 0;
-    for (const auto& s : sc.sets)
-      for (std::size_t i = 0; i < s->size(); ++i) {
-        p += s->mass()[i] * s->velocity()[i];
-        m += s->mass()[i];
-      }
-    return std::make_pair(p, m);
-  };
-  const auto [p0, mass] = momentum(sim.scene());
+  const auto [p0, mass] = total_momentum(sim.scene());
   BoxRun out;
   sim.after_step = [&](const Scene<D>& sc) {
     const Vec<D> expect = p0 + mass * sc.time * sc.gravity;
     out.momentum_error =
-        std::max(out.momentum_error, (momentum(sc).first - expect).norm() / p0.norm());
+        std::max(out.momentum_error, (total_momentum(sc).first - expect).norm() / p0.norm());
   };
   const RunReport rep = sim.run();
   const Json& info = rep.summary["modules"]["coupling/darcy"];
