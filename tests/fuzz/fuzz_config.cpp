@@ -3,7 +3,8 @@
 // (another exception, a crash, a sanitizer report) is a finding.
 //
 //   cmake -S . -B build-fuzz -DUPM_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++ && cmake --build build-fuzz
-//   mkdir -p /tmp/fuzz-new && ./build-fuzz/tests/fuzz/fuzz_config -max_total_time=60 /tmp/fuzz-new tests/fuzz/corpus
+//   mkdir -p /tmp/fuzz-new && ./build-fuzz/tests/fuzz/fuzz_config -max_total_time=60 /tmp/fuzz-new
+//   tests/fuzz/corpus
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -46,7 +47,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
           if (p.size() >= 2) pts.emplace_back(p[0].get<double>(), p[1].get<double>());
         if (pts.size() < 2) continue;
         const upm::Polyline line(pts, true);
-        for (const auto& p : pts) (void)line.closest(p + upm::Vec<2>(0.01, -0.02));
+        for (const auto& p : pts)
+          (void)line.closest(p + upm::Vec<2>(0.01, -0.02));
         (void)line.closest(upm::Vec<2>(1e9, -1e9));
       }
     if (std::isfinite(site_bound(r)) && site_bound(r) < 2e5) {
