@@ -280,7 +280,7 @@ TEST(BlockOnIncline, SlidesAboveWithCoulombAcceleration) {
   }
 }
 
-// A non-rotating clump falling vertically onto the floor: its contact limit is set by the grains
+// A non-rotating clump falling 1.3 cm onto the floor: its contact limit is set by the grains
 // of its bottom face (the only ones that can touch the floor; the side walls are out of its
 // reach), not by its whole surface, and at the default cfl that step resolves the impact: the
 // rebound speed agrees with a run at a ten times smaller step.
@@ -292,7 +292,8 @@ Drop drop_block(double height, double cfl) {
   const double R = 0.005;
   Json doc = grain_scene(2, R, 0.3, 0.5, Json::array(), 0.09, -9.81);
   erase_key(doc["sets"]["grains"], "points");
-  doc["sets"]["grains"]["blocks"] = {{{"min", {-0.1, 0.01}}, {"max", {0.1, 0.01 + height}}}};
+  // A lattice whose origin is not the domain's (a block's corner off the multiples of dx).
+  doc["sets"]["grains"]["blocks"] = {{{"min", {-0.097, 0.013}}, {"max", {0.103, 0.013 + height}}}};
   doc["sets"]["grains"]["rigid"] = {{"translation", "vertical"}, {"rotation", false}};
   doc["domain"]["max"][1] = 0.6;  // room for the tallest block
   doc["time"]["cfl"] = cfl;

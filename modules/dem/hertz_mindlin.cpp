@@ -309,10 +309,10 @@ double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s, std::size_t materi
   const std::size_t n = s.size();
   if (n == 0) return 1.0;
   std::set<std::array<long, D>> sites;
-  auto site = [&](const V& p) {
+  auto site = [&](const V& p) {  // lattice site relative to the first particle (any origin)
     std::array<long, D> c;
     for (int d = 0; d < D; ++d)
-      c[d] = std::lround(p[d] / dx_ - 0.5);
+      c[d] = std::lround((p[d] - x[0][d]) / dx_);
     return c;
   };
   for (std::size_t i = 0; i < n; ++i)
@@ -341,10 +341,13 @@ double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s, std::size_t materi
   bool other_solid = false;
   for (std::size_t b = 0; b + 1 < n_mat_; ++b)
     other_solid = other_solid || (b != material && law(material, b).E_star != 0);
-  bool lattice = sites.size() == n;  // one particle per site, each on its site's centre
+  // On the lattice: one particle per site, each on its site.
+  bool lattice = sites.size() == n;
   for (std::size_t i = 0; i < n && lattice; ++i)
-    for (int d = 0; d < D; ++d)
-      lattice = lattice && std::abs(x[i][d] / dx_ - 0.5 - std::lround(x[i][d] / dx_ - 0.5)) < 1e-6;
+    for (int d = 0; d < D; ++d) {
+      const double k = (x[i][d] - x[0][d]) / dx_;
+      lattice = lattice && std::abs(k - std::round(k)) < 1e-6;
+    }
   if (!s.rigid.rotate && !other_solid && lattice) {
     auto exposed = [&](int axis, int step) {  // particles whose neighbour site at +step is empty
       std::size_t count = 0;
