@@ -85,10 +85,11 @@ Json Darcy<D>::parameters(int) {
                         "porous bodies only; the paper has none)",
                         false)},
        {"solver",
-        schema::string("implicit solve: direct (where every coupled solid is a rigid body, the "
-                       "diagonal fluid block is eliminated exactly and the bodies' few unknowns "
-                       "solved by Cholesky; conjugate gradients where free grains are coupled) "
-                       "or pcg (always conjugate gradients, to tolerance)",
+        schema::string("implicit solve: direct (where one rigid body is the only coupled solid, "
+                       "the diagonal fluid block is eliminated exactly and the body's few "
+                       "unknowns solved by Cholesky; conjugate gradients where free grains or "
+                       "several bodies are coupled) or pcg (always conjugate gradients, to "
+                       "tolerance)",
                        "direct", {"direct", "pcg"})},
        {"tolerance", schema::number({.doc = "relative residual of the implicit solve",
                                      .def = 1e-10,
@@ -640,29 +641,26 @@ void Darcy<D>::solve_pcg(double dt) {
   max_iterations_seen_ = std::max<long long>(max_iterations_seen_, it);
 }
 
-// The exact solve where every coupled solid is a rigid body. A fluid particle's row reads
-// d_i x_i - sum_p w_p J_p q_b(p) = b_i (w_p = dt theta_p c_p, J_p q = V + Omega x r_p the
-// solid particle's velocity), so x_i = (b_i + sum_p w_p J_p q_b(p)) / d_i exactly. Put into the
-// bodies' rows, M_b q_b + sum_p w_p J_p^T (J_p q_b - x_f(p)) = B_b, this leaves the Schur
-// complement: (M + sum_p w_p J_p^T J_p - sum_i G_i G_i^T / d_i) q = B + sum_i G_i b_i / d_i with
-// G_i = sum_{p of i} w_p E_b(p)^T J_p^T, symmetric positive definite and of size (D + R) per
-// body (3 in 2D, 6 in 3D). Locked axes (and a body's spin where it may not rotate) are rows of
-// the identity that keep their present value, as PCG (whose mask() zeroes their updates) does.
+// The exact solve where the one coupled solid is a rigid body (solid k). A fluid particle's row
+// reads d_i x_i - sum_p w_p J_p q = b_i (w_p = dt theta_p c_p, J_p q = V + Omega x r_p the solid
+// particle's velocity), so x_i = (b_i + sum_p w_p J_p q) / d_i exactly. Put into the body's rows,
+// M q + sum_p w_p J_p^T (J_p q - x_f(p)) = B, this leaves the Schur complement
+// (M + sum_p w_p J_p^T J_p - sum_i g_i g_i^T / d_i) q = B + sum_i g_i b_i / d_i with
+// g_i = sum_{p of i} w_p J_p^T: symmetric positive definite, D + R unknowns (3 in 2D, 6 in 3D).
+// Locked axes (and the spin where the body may not rotate) are rows of the identity that keep
+// their present value, as PCG (whose mask() zeroes their updates) does.
 template <int D>
-void Darcy<D>::solve_rigid(double dt) {
+void Darcy<D>::solve_rigid(double dt, std::size_t k) {
   constexpr int nr = R::RowsAtCompileTime;
   constexpr int nb = D + nr;
   using Jac = Eigen::Matrix<double, D, nb>;
-  std::vector<int> first(solids_.size(), -1);  // each coupled body's first unknown
-  int n = 0;
-  for (std::size_t k = 0; k < solids_.size(); ++k)
-    if (!solids_[k].coupled.empty()) {
-      first[k] = n;
-      n += nb;
-    }
-  auto jacobian = [&](const Pair& pr) {
-    const Solid& S = solids_[pr.k];
-    const V r = S.set->position()[pr.j] - S.set->rigid.X;
+  using Mat = Eigen::Matrix<double, nb, nb>;
+  using Vecq = Eigen::Matrix<double, nb, 1>;
+  Solid& S = solids_[k];
+  const RigidBody<D>& body = S.set->rigid;
+  const auto& xs = S.set->position();
+  auto jacobian = [&](Index j) {
+    const V r = xs[j] - body.X;
     Jac J;
     J.template leftCols<D>().setIdentity();
     if constexpr (D == 2) {
@@ -673,78 +671,51 @@ void Darcy<D>::solve_rigid(double dt) {
     }
     return J;
   };
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
-  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
-  for (std::size_t k = 0; k < solids_.size(); ++k) {
-    const Solid& S = solids_[k];
-    if (first[k] < 0) continue;
-    const int o = first[k];
-    A.block(o, o, D, D).diagonal().setConstant(S.set->rigid.mass);
-    A.block(o + D, o + D, nr, nr) = S.inertia;
-    rhs.segment(o, D) = S.bv[B];
-    rhs.segment(o + D, nr) = S.bw[B];
-    for (const Index t : S.body_pairs) {
-      const Pair& pr = pairs_[t];
-      const Jac J = jacobian(pr);
-      A.block(o, o, nb, nb) += dt * pr.theta * pr.c * J.transpose() * J;
-    }
+  Mat A = Mat::Zero();
+  A.template topLeftCorner<D, D>().diagonal().setConstant(body.mass);
+  A.template bottomRightCorner<nr, nr>() = S.inertia;
+  Vecq rhs;
+  rhs << S.bv[B], S.bw[B];
+  for (const Index t : S.body_pairs) {
+    const Pair& pr = pairs_[t];
+    const Jac J = jacobian(pr.j);
+    A += dt * pr.theta * pr.c * J.transpose() * J;
   }
-  // The fluid's share, summed in a fixed order (deterministic for any thread count).
-  if (n == nb) {  // one body (the common case): fixed-size terms [-G G^T / d | G b / d]
-    using Term = Eigen::Matrix<double, nb, nb + 1>;
-    const Term sum =
-        deterministic_accumulate(f_coupled_.size(), Term(Term::Zero()), [&](std::size_t q) {
-          const Index i = f_coupled_[q];
-          Eigen::Matrix<double, nb, D> g = Eigen::Matrix<double, nb, D>::Zero();
-          for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
-            const Pair& pr = pairs_[p];
-            g += dt * pr.theta * pr.c * jacobian(pr).transpose();
-          }
-          Term t;
-          t.template leftCols<nb>() = -(g * g.transpose()) / fdiag_[i];
-          t.col(nb) = g * fv_[B][i] / fdiag_[i];
-          return t;
-        });
-    A += sum.template leftCols<nb>();
-    rhs += sum.col(nb);
-  } else {  // several bodies, coupled through the fluid particles they share
-    Eigen::MatrixXd G(n, D);
-    for (const Index i : f_coupled_) {
-      G.setZero();
-      for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
-        const Pair& pr = pairs_[p];
-        G.middleRows(first[pr.k], nb) += dt * pr.theta * pr.c * jacobian(pr).transpose();
-      }
-      A.noalias() -= G * G.transpose() / fdiag_[i];
-      rhs.noalias() += G * fv_[B][i] / fdiag_[i];
-    }
+  // The fluid's share, [-g g^T / d | g b / d] summed in a fixed order (any thread count).
+  using Term = Eigen::Matrix<double, nb, nb + 1>;
+  const Term sum =
+      deterministic_accumulate(f_coupled_.size(), Term(Term::Zero()), [&](std::size_t q) {
+        const Index i = f_coupled_[q];
+        Eigen::Matrix<double, nb, D> g = Eigen::Matrix<double, nb, D>::Zero();
+        for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
+          const Pair& pr = pairs_[p];
+          g += dt * pr.theta * pr.c * jacobian(pr.j).transpose();
+        }
+        Term t;
+        t.template leftCols<nb>() = -(g * g.transpose()) / fdiag_[i];
+        t.col(nb) = g * fv_[B][i] / fdiag_[i];
+        return t;
+      });
+  A += sum.template leftCols<nb>();
+  rhs += sum.col(nb);
+  // A locked component keeps the value it has: a body may be given a velocity along an axis it
+  // may not accelerate on (a piston).
+  for (int d = 0; d < nb; ++d) {
+    const bool locked = d < D ? !S.free_axis[d] : !S.spin;
+    if (!locked) continue;
+    const double value = d < D ? S.bv[X][d] : S.bw[X][d - D];
+    rhs -= A.col(d) * value;
+    A.row(d).setZero();
+    A.col(d).setZero();
+    A(d, d) = 1.0;
+    rhs[d] = value;
   }
-  // A locked component keeps the value it has (mask() leaves it alone in PCG): a body may be
-  // given a velocity along an axis it may not accelerate on (a piston).
-  for (std::size_t k = 0; k < solids_.size(); ++k) {
-    if (first[k] < 0) continue;
-    const Solid& S = solids_[k];
-    for (int d = 0; d < nb; ++d) {
-      const bool locked = d < D ? !S.free_axis[d] : !S.spin;
-      if (!locked) continue;
-      const int row = first[k] + d;
-      const double value = d < D ? S.bv[X][d] : S.bw[X][d - D];
-      rhs -= A.col(row) * value;
-      A.row(row).setZero();
-      A.col(row).setZero();
-      A(row, row) = 1.0;
-      rhs[row] = value;
-    }
-  }
-  const Eigen::VectorXd q = A.ldlt().solve(rhs);
+  const Vecq q = A.ldlt().solve(rhs);
   if (!q.allFinite())
     throw RunError(kKey, -1,
                    "direct Darcy drag solve failed (a velocity or a pair weight is not finite)");
-  for (std::size_t k = 0; k < solids_.size(); ++k) {
-    if (first[k] < 0) continue;
-    solids_[k].bv[X] = q.segment(first[k], D);
-    solids_[k].bw[X] = q.segment(first[k] + D, nr);
-  }
+  S.bv[X] = q.template head<D>();
+  S.bw[X] = q.template tail<nr>();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, f_coupled_.size(), 2048),
                     [&](const auto& r) {
                       for (std::size_t q_ = r.begin(); q_ != r.end(); ++q_) {
@@ -752,7 +723,7 @@ void Darcy<D>::solve_rigid(double dt) {
                         V y = fv_[B][i];
                         for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
                           const Pair& pr = pairs_[p];
-                          y += dt * pr.theta * pr.c * solid_velocity(solids_[pr.k], pr.j, X);
+                          y += dt * pr.theta * pr.c * solid_velocity(S, pr.j, X);
                         }
                         fv_[X][i] = y / fdiag_[i];
                       }
@@ -884,11 +855,18 @@ void Darcy<D>::velocity_solve(Scene<D>&, double dt) {
     S.bw[B] = S.inertia * S.bw[X] + tb;
   }
 
-  bool all_rigid = true;
-  for (const auto& S : solids_)
-    all_rigid = all_rigid && (S.rigid || S.coupled.empty());
-  if (direct_ && all_rigid) {
-    solve_rigid(dt);
+  // The direct solve where one rigid body is the only coupled solid; PCG otherwise (free
+  // grains, or several bodies coupled through the fluid they share).
+  std::size_t coupled = 0, body = 0;
+  bool rigid_only = true;
+  for (std::size_t k = 0; k < solids_.size(); ++k)
+    if (!solids_[k].coupled.empty()) {
+      ++coupled;
+      body = k;
+      rigid_only = rigid_only && solids_[k].rigid;
+    }
+  if (direct_ && coupled == 1 && rigid_only) {
+    solve_rigid(dt, body);
     ++direct_solves_;
   } else {
     solve_pcg(dt);

@@ -148,8 +148,8 @@ class Darcy final : public Module<D> {
   // The velocity of solid particle j of set k in solve slot s (a rigid body's V + Omega x r).
   V solid_velocity(const Solid& S, Index j, int s) const;
   void apply(double dt, int src, int dst);  // dst = (M + dt L_theta) src
-  void solve_pcg(double dt);    // conjugate gradients to tolerance; the solution in slot X
-  void solve_rigid(double dt);  // exact: the fluid eliminated, the bodies' system by Cholesky
+  void solve_pcg(double dt);  // conjugate gradients to tolerance; the solution in slot X
+  void solve_rigid(double dt, std::size_t k);  // exact, body k alone: the fluid eliminated
   double dot(int a, int b) const;
   void axpy(int y, double alpha, int x);  // y += alpha x
   void xpay(int y, double beta, int x);   // y = x + beta y
@@ -160,7 +160,7 @@ class Darcy final : public Module<D> {
 
   // Parameters.
   double K_, eta_, beta_, tol_;
-  bool direct_ = true;  // /solver: the exact solve where only rigid bodies are coupled
+  bool direct_ = true;  // /solver: the exact solve where one rigid body alone is coupled
   bool ergun_ = false;
   double ergun_a_ = 0, ergun_b_ = 0, rho_fluid_ = 1000;
   int max_iter_;

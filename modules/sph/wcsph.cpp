@@ -334,8 +334,8 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   // do not depend on the thread count). A block's buffer covers its ranks and those its half
   // stencils reach beyond it: the next row of cells in 2D, the next plane of cells in 3D. 2D:
   // blocks of kBlock ranks (a row is short). 3D: blocks of whole cell planes (at least kBlock
-  // ranks), so a buffer is its block and at most one plane more and all buffers together stay
-  // below 2 n; with kBlock ranks every block's buffer would reach a plane ahead, n^(5/3) in all.
+  // ranks), so a buffer is its block and at most one plane more, about 2 n in all; with kBlock
+  // ranks every block's buffer would reach a plane ahead, n^(5/3) in all.
   constexpr std::size_t kBlock = 512;
   block_start_.assign(1, 0);
   if constexpr (D == 2) {
