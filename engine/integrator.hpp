@@ -10,6 +10,16 @@
 //                                    q_{n+1} = q_n + dt/2 (r_n + r_{n+1})
 //                                    then the modules' implicit velocity solves (the Darcy drag
 //                                    over the whole step, see modules/coupling/darcy.hpp)
+// Sub-steps (Scene::substeps = n > 1, r-RESPA): a set with a fast acceleration f (the DEM
+// contacts) takes the drift's and the kick's half kicks with the other accelerations only, and in
+// between n velocity-Verlet sub-steps of h = dt / n under f alone:
+//   v += dt/2 a_slow(n)
+//   n times: v += h/2 f ;  x += h v ;  f = f(x) ;  v += h/2 f
+//   v += dt/2 a_slow(n+1)
+// where the last f(x) is the module's node and its h/2 kick is part of the kick stage. Each
+// sub-step and the outer step are symplectic maps, so the whole is (Tuckerman, Berne & Martyna
+// 1992).
+//
 // Positions and velocities follow the symplectic velocity-Verlet map (exact for constant
 // acceleration); scalars follow the trapezoidal (Heun) rule. Between steps the integrator carries
 // a_n (the `acceleration` field) and r_n (the field "<rate>_prev" of each set).
@@ -44,6 +54,7 @@ class LeapfrogKDK {
       auto& v = s.velocity();
       const auto& a = s.acceleration();
       const bool moving = s.moving() && !s.rigid.enabled;
+      const bool fast = moving && substepped(sc, s);
       auto* w = s.angular_velocity;
       const auto* alpha = s.angular_acceleration;
       if (s.rigid.enabled) drift_rigid(s, dt);
@@ -52,12 +63,17 @@ class LeapfrogKDK {
           for (const auto* src : s.drift_sources)
             for (std::size_t i = r.begin(); i != r.end(); ++i)
               v[i] += 0.5 * dt * (*src)[i];
-          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            v[i] += 0.5 * dt * a[i];
-            x[i] += dt * v[i];
+          if (fast) {  // the held forces' half kick; x and the spin follow in substep()
+            for (std::size_t i = r.begin(); i != r.end(); ++i)
+              v[i] += 0.5 * dt * slow_acceleration(sc, s, i);
+          } else {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+              v[i] += 0.5 * dt * a[i];
+              x[i] += dt * v[i];
+            }
           }
         }
-        if (moving && w)
+        if (moving && w && !fast)
           for (std::size_t i = r.begin(); i != r.end(); ++i)
             (*w)[i] += 0.5 * dt * (*alpha)[i];
         for (const auto& q : s.integrated) {
@@ -71,6 +87,45 @@ class LeapfrogKDK {
         }
       });
     }
+    if (sc.substeps > 1) substep(sc);
+  }
+
+  // The sub-steps of the fast sets (Scene::substeps): velocity Verlet with the fast acceleration
+  // alone, h = dt / substeps. The force at the step's start is the last step's; the one at its
+  // end is left to the module's node (after the neighbour rebuild), whose kick closes the last
+  // sub-step in kick().
+  void substep(Scene<D>& sc) {
+    const int n = sc.substeps;
+    const double h = sc.dt / n;
+    auto each_fast = [&](auto&& body) {
+      for (auto& sp : sc.sets) {
+        ParticleSet<D>& s = *sp;
+        if (!s.moving() || s.rigid.enabled || !substepped(sc, s)) continue;
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.size(), 2048),
+                          [&](const auto& r) { body(s, r); });
+      }
+    };
+    auto half_kick = [&](ParticleSet<D>& s, const auto& r) {
+      auto& v = s.velocity();
+      const auto& f = *s.fast_acceleration;
+      for (std::size_t i = r.begin(); i != r.end(); ++i)
+        v[i] += 0.5 * h * f[i];
+      if (s.angular_velocity)
+        for (std::size_t i = r.begin(); i != r.end(); ++i)
+          (*s.angular_velocity)[i] += 0.5 * h * (*s.angular_acceleration)[i];
+    };
+    for (int k = 0; k < n; ++k) {
+      each_fast([&](ParticleSet<D>& s, const auto& r) {
+        half_kick(s, r);
+        auto& x = s.position();
+        const auto& v = s.velocity();
+        for (std::size_t i = r.begin(); i != r.end(); ++i)
+          x[i] += h * v[i];
+      });
+      if (k + 1 == n) break;
+      sc.fast_forces(h, sc.time + (k + 1) * h);
+      each_fast(half_kick);
+    }
   }
 
   // first: the evaluation at t = 0 only sets a_0 (no velocity update).
@@ -83,6 +138,9 @@ class LeapfrogKDK {
       auto& v = s.velocity();
       auto& a = s.acceleration();
       const bool moving = s.moving();
+      const bool fast = moving && !s.rigid.enabled && substepped(sc, s);
+      // The fast sets close their last sub-step: h / 2 of the fast force, dt / 2 of the rest.
+      const double h = fast ? sc.dt / sc.substeps : dt;
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
         if (moving) {
           for (std::size_t i = r.begin(); i != r.end(); ++i)
@@ -90,11 +148,18 @@ class LeapfrogKDK {
           for (const auto* src : s.acceleration_sources)
             for (std::size_t i = r.begin(); i != r.end(); ++i)
               a[i] += (*src)[i];
-          for (std::size_t i = r.begin(); i != r.end(); ++i)
-            v[i] += 0.5 * dt * a[i];
+          if (fast && !first) {
+            const auto& f = *s.fast_acceleration;
+            for (std::size_t i = r.begin(); i != r.end(); ++i)
+              v[i] += 0.5 * dt * slow_acceleration(sc, s, i) + 0.5 * h * f[i];
+          } else {
+            for (std::size_t i = r.begin(); i != r.end(); ++i)
+              v[i] += 0.5 * dt * a[i];
+          }
+          const double h_spin = first ? 0.0 : h;
           if (s.angular_velocity)
             for (std::size_t i = r.begin(); i != r.end(); ++i)
-              (*s.angular_velocity)[i] += 0.5 * dt * (*s.angular_acceleration)[i];
+              (*s.angular_velocity)[i] += 0.5 * h_spin * (*s.angular_acceleration)[i];
         }
         if (first) return;
         for (std::size_t f = 0; f < s.integrated.size(); ++f) {
@@ -109,6 +174,18 @@ class LeapfrogKDK {
     }
     // Stiff terms (the Darcy drag) are solved implicitly after this, on the kicked velocities:
     // each module's velocity_solve is a node of its own after the kick (Simulation::build_graph).
+  }
+
+  // Whether the set is advanced in sub-steps (Scene::substeps).
+  static bool substepped(const Scene<D>& sc, const ParticleSet<D>& s) {
+    return sc.substeps > 1 && s.fast_acceleration != nullptr;
+  }
+  // Gravity and every acceleration source but the fast one, summed in the kick's order.
+  static Vec<D> slow_acceleration(const Scene<D>& sc, const ParticleSet<D>& s, std::size_t i) {
+    Vec<D> a = sc.gravity;
+    for (const auto* src : s.acceleration_sources)
+      if (src != s.fast_acceleration) a += (*src)[i];
+    return a;
   }
 
   // Rigid-body kinematics, shared with modules that solve for a body's velocity.

@@ -176,6 +176,10 @@ class ParticleSet {
   // acceleration d_n here, so that positions follow the velocity the stiff term allows, and
   // removes it again from the velocity before its solve (coupling/darcy).
   std::vector<std::vector<V>*> drift_sources;
+  // Multiple time stepping (Scene::substeps > 1): the one acceleration source (and the angular
+  // acceleration) that the integrator advances in sub-steps of dt / substeps; every other source,
+  // gravity and the drift sources are held over the step and kicked at its ends.
+  std::vector<V>* fast_acceleration = nullptr;
   // The integrator keeps the previous rate in the field "<rate>_prev", so it moves with reorders.
   struct Integrated {
     std::vector<double>* value;

@@ -3,6 +3,7 @@
 // which runs every consistency check a schema cannot express before anything is written.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -44,6 +45,15 @@ class Scene {
   std::vector<std::unique_ptr<Module<D>>> modules;
   NeighbourGrid<D> grid;
   std::vector<typename NeighbourGrid<D>::Binned> binned;  // parallel to `sets`
+
+  // Multiple time stepping (r-RESPA, Tuckerman, Berne & Martyna 1992), set up by a module whose
+  // forces are much stiffer than the rest's (dem/hertz_mindlin's contacts): the sets with a
+  // fast_acceleration are advanced in `substeps` velocity-Verlet sub-steps of h = dt / substeps
+  // under that acceleration alone, between two half kicks of dt / 2 with all the others. The
+  // integrator calls fast_forces(h, t) between sub-steps (t: the time of the positions); the
+  // module's own node evaluates the last one, at the step's end positions.
+  int substeps = 1;
+  std::function<void(double h, double t)> fast_forces;
 
   // Time state.
   double time = 0;

@@ -566,3 +566,156 @@ TEST(DemGuards, OverlapBeyondTheLimitNamesBothParticles) {
 
 }  // namespace
 }  // namespace upm::test
+
+namespace upm::test {
+namespace {
+
+// Sub-steps (/modules/dem/hertz_mindlin/substeps, engine/integrator.hpp): 2D grains thrown at
+// each other and at the tank's floor, friction and restitution below 1, so the springs' history,
+// the Coulomb limit, rotation and damping all act.
+Json substep_scene(int substeps, double dt, double gz) {
+  const double R = 0.005;
+  Json pts = Json::array();
+  for (int k = 0; k < 6; ++k) {
+    const double x = -0.06 + 0.024 * k, y = 0.006 + 0.011 * (k % 3);
+    pts.push_back({{"position", {x, y}}, {"velocity", {k % 2 ? -0.4 : 0.5, -0.3 + 0.1 * k}}});
+  }
+  Json doc = grain_scene(2, R, 0.3, 0.6, pts, 0.05, gz);
+  doc["time"]["dt"] = dt;
+  doc["modules"]["dem"]["hertz_mindlin"]["substeps"] = substeps;
+  return doc;
+}
+
+struct GrainState {
+  std::vector<Vec<2>> x, v;
+  std::vector<double> w;
+};
+
+GrainState grain_state(const Scene<2>& sc) {
+  const auto& g = *sc.find("grains");
+  GrainState s;
+  s.x.resize(g.size());
+  s.v.resize(g.size());
+  s.w.resize(g.size());
+  for (std::size_t i = 0; i < g.size(); ++i) {  // by id: memory is reordered
+    const auto k = static_cast<std::size_t>(g.id()[i]);
+    s.x[k] = g.position()[i];
+    s.v[k] = g.velocity()[i];
+    s.w[k] = (*g.angular_velocity)[i][0];
+  }
+  return s;
+}
+
+// With no force held over the step (no gravity, no fluid), n sub-steps of h are n steps of h:
+// the same arithmetic, so the same numbers to the last bit, contacts and spins included.
+TEST(DemSubsteps, WithNothingHeldTheyAreStepsOfTheSubStep) {
+  const double h = 2e-6;
+  const int n = 4;
+  std::vector<GrainState> fine, sub;
+  auto one = make_sim<2>(substep_scene(1, h, 0.0));
+  one->after_step = [&](const Scene<2>& sc) {
+    if (sc.step % n == 0) fine.push_back(grain_state(sc));
+  };
+  one->run();
+  auto many = make_sim<2>(substep_scene(n, n * h, 0.0));
+  many->after_step = [&](const Scene<2>& sc) { sub.push_back(grain_state(sc)); };
+  const auto report = many->run();
+  EXPECT_EQ(report.summary["modules"]["dem/hertz_mindlin"]["substeps"].get<int>(), n);
+  EXPECT_GT(report.summary["max_contacts_per_particle"].get<int>(), 0);  // they did touch
+  const std::size_t steps = std::min(fine.size(), sub.size()) - 2;  // before the end's snapping
+  ASSERT_GT(steps, 5000u);
+  double moved = 0;
+  for (std::size_t k = 0; k < steps; ++k)
+    for (std::size_t i = 0; i < fine[k].x.size(); ++i) {
+      ASSERT_EQ(fine[k].x[i], sub[k].x[i]) << "step " << k << " grain " << i;
+      ASSERT_EQ(fine[k].v[i], sub[k].v[i]) << "step " << k << " grain " << i;
+      ASSERT_EQ(fine[k].w[i], sub[k].w[i]) << "step " << k << " grain " << i;
+      moved = std::max(moved, std::abs(sub[k].w[i]));
+    }
+  EXPECT_GT(moved, 1.0);  // the grains spin [rad/s]: the tangential springs acted
+}
+
+// Gravity held over the step: the grains' momentum changes by M g t exactly while they touch only
+// each other (contacts cancel in pairs at every sub-step), and the energy of a conservative pile
+// (e = 1, no friction) bouncing on the floor is kept as well as without sub-steps at the same h.
+TEST(DemSubsteps, HeldGravityKeepsMomentumAndEnergy) {
+  {  // free fall, no floor within reach: two pairs colliding in the air
+    Json pts = Json::array({{{"position", {-0.02, 0.2}}, {"velocity", {0.6, 0.1}}},
+                            {{"position", {0.02, 0.2}}, {"velocity", {-0.6, 0.0}}},
+                            {{"position", {-0.02, 0.1}}, {"velocity", {0.3, 0.2}}},
+                            {{"position", {0.0, 0.1}}, {"velocity", {-0.3, 0.1}}}});
+    Json doc = grain_scene(2, 0.005, 0.3, 0.6, pts, 0.05, -9.81);
+    doc["modules"]["dem"]["hertz_mindlin"]["substeps"] = 8;
+    auto sim = make_sim<2>(doc);
+    double worst = 0;
+    Vec<2> p0 = Vec<2>::Zero();
+    double mass = 0;
+    sim->after_step = [&](const Scene<2>& sc) {
+      const auto& g = *sc.find("grains");
+      Vec<2> p = Vec<2>::Zero();
+      double m = 0, scale = 0;
+      for (std::size_t i = 0; i < g.size(); ++i) {
+        p += g.mass()[i] * g.velocity()[i];
+        m += g.mass()[i];
+        scale += g.mass()[i] * g.velocity()[i].norm();
+      }
+      if (mass == 0) {  // the first step: p0 back-dated by its gravity
+        mass = m;
+        p0 = p - m * sc.gravity * sc.time;
+      }
+      worst = std::max(worst, (p - p0 - m * sc.gravity * sc.time).norm() / scale);
+    };
+    const auto report = sim->run();
+    std::cout << "sub-steps in free fall: momentum off M g t by " << worst << " of sum m|v|\n";
+    EXPECT_GT(report.summary["max_contacts_per_particle"].get<int>(), 0);
+    EXPECT_LT(worst, 1e-12);
+  }
+  // A conservative column (e = 1, no friction) dropped on the floor: steps of h, and steps of
+  // n h with n sub-steps.
+  auto drift = [](int substeps) {
+    Json pts = Json::array();
+    for (int k = 0; k < 8; ++k)
+      pts.push_back({{"position", {0.0, 0.02 + 0.0102 * k}}, {"velocity", {0.0, 0.0}}});
+    Json doc = grain_scene(2, 0.005, 0.0, 1.0, pts, 0.2, -9.81);
+    doc["time"]["dt"] = 2e-5 * substeps;
+    doc["modules"]["dem"]["hertz_mindlin"]["substeps"] = substeps;
+    const auto report = make_sim<2>(doc)->run();
+    const auto& b = report.summary["budget"];
+    const double released =
+        b["start"]["potential"].get<double>() - b["end"]["potential"].get<double>();
+    const double error = (b["end"]["total"].get<double>() - b["start"]["total"].get<double>());
+    std::cout << "conservative column, " << substeps << " sub-step(s): energy change " << error
+              << " J/m of " << b["start"]["total"].get<double>() << " (kinetic at the end "
+              << b["end"]["kinetic"].get<double>() << ")\n";
+    EXPECT_GT(b["end"]["kinetic"].get<double>(), 0.1 * std::abs(released));  // still bouncing
+    return std::make_pair(std::abs(error) / std::abs(b["start"]["total"].get<double>()),
+                          b["end"]["kinetic"].get<double>());
+  };
+  const auto plain = drift(1);
+  for (const int n : {4, 8, 16}) {
+    const auto sub = drift(n);
+    std::cout << "relative energy change: steps of h " << plain.first << ", " << n
+              << " sub-steps of h " << sub.first << "\n";
+    EXPECT_LT(sub.first, 3 * plain.first);  // 0.8e-4 here; the end falls within a bounce
+    EXPECT_NEAR(sub.second, plain.second, 0.01 * plain.second);  // the same bouncing
+  }
+}
+
+// Sub-steps are for free grains: a clump is refused, naming the key.
+TEST(DemSubsteps, RigidClumpIsRefused) {
+  Json doc = grain_scene(2, 0.005, 0.3, 0.5, Json::array(), 0.01, -9.81);
+  erase_key(doc["sets"]["grains"], "points");
+  doc["sets"]["grains"]["blocks"] = {{{"min", {-0.02, 0.01}}, {"max", {0.02, 0.03}}}};
+  doc["sets"]["grains"]["rigid"] = {{"translation", "vertical"}, {"rotation", false}};
+  doc["modules"]["dem"]["hertz_mindlin"]["substeps"] = 4;
+  try {
+    make_sim<2>(doc);
+    FAIL() << "a clump with sub-steps was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("/modules/dem/hertz_mindlin/substeps"), std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace upm::test

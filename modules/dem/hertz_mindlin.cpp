@@ -145,7 +145,17 @@ Json HertzMindlin<D>::parameters(int) {
                                "settling damping ends",
                         .unit = "s",
                         .def = 0.0,
-                        .min = 0.0})}});
+                        .min = 0.0})},
+       {"substeps",
+        schema::integer({.doc = "DEM sub-steps per time step (multiple time stepping, r-RESPA): "
+                                "the grains are advanced in this many velocity-Verlet sub-steps "
+                                "under their contacts, the fluid's drag and gravity held over the "
+                                "step; the contact limit then bounds the sub-step, so the step "
+                                "may be this many times longer. Free grains only (no rigid "
+                                "clump); 1 = off",
+                         .def = 1,
+                         .min = 1,
+                         .max = 64})}});
 }
 
 template <int D>
@@ -156,6 +166,7 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) {
   max_overlap_ = p["max_overlap"].get<double>();
   release_time_ = p["release_time"].get<double>();
   settling_damping_ = p["settling_damping"].get<double>();
+  substeps_ = p["substeps"].get<int>();
   if (settling_damping_ > 0 && release_time_ <= 0)
     throw ConfigError(std::string(kPtr) + "/settling_damping",
                       "needs /modules/dem/hertz_mindlin/release_time > 0 (when it ends)");
@@ -451,7 +462,20 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     ss.t_rayleigh = std::numbers::pi * radius_ * std::sqrt(rho_eff / ss.material.G) /
                     (0.1631 * ss.material.nu + 0.8766);
     if (s->rigid.enabled) ss.t_rayleigh *= rigid_factor(*s, k);
+    if (substeps_ > 1) {
+      // A clump's motion is its body's (the integrator's rigid kick); sub-stepping it would need
+      // the body's sums in every sub-step.
+      if (s->rigid.enabled)
+        throw ConfigError(std::string(kPtr) + "/substeps",
+                          "sub-steps are for free grains; set '" + s->name() +
+                              "' is a rigid clump (/sets/" + s->name() + "/rigid): use 1");
+      s->fast_acceleration = ss.acc;
+    }
     solids_.push_back(std::move(ss));
+  }
+  if (substeps_ > 1) {
+    sc.substeps = substeps_;
+    sc.fast_forces = [this, &sc](double h, double t) { evaluate(sc, h, t); };
   }
 }
 
@@ -468,8 +492,14 @@ std::vector<std::string> HertzMindlin<D>::writes() const {
 
 template <int D>
 void HertzMindlin<D>::compute(Scene<D>& sc) {
-  const double dt = sc.dt;
-  const double now = sc.time + sc.dt;  // the time of the positions this evaluation sees
+  // The positions at the step's end; with sub-steps, the end of the last one.
+  evaluate(sc, sc.dt / substeps_, sc.time + sc.dt);
+}
+
+// dt: the (sub-)step the tangential springs and the rolling cap advance over; now: the time of the
+// positions this evaluation sees.
+template <int D>
+void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
   const bool before_release = now < release_time_;
   const bool settling = before_release && settling_damping_ > 0;
   const double r = radius_;
@@ -672,7 +702,7 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
     A.contacts->swap(A.next);
     particles += static_cast<long long>(A.set->size());
   }
-  if (sc.dt > 0 && particles > 0) {
+  if (dt > 0 && particles > 0) {
     contact_sum_ += static_cast<double>(contacts.load()) / static_cast<double>(particles);
     ++evaluations_;
   }
@@ -735,10 +765,14 @@ void HertzMindlin<D>::dt_limits(std::vector<DtLimit>& out) const {
   double t = INFINITY;
   for (const auto& A : solids_)
     t = std::min(t, A.t_rayleigh);
-  out.push_back({"dem/hertz_mindlin Rayleigh", t});
+  // With sub-steps both limits bound the sub-step, dt / substeps.
+  const double n = substeps_;
+  out.push_back(
+      {substeps_ > 1 ? "dem/hertz_mindlin Rayleigh (per sub-step)" : "dem/hertz_mindlin Rayleigh",
+       n * t});
   // Explicit damping decays monotonically while rate x dt <= 1 (the cfl factor is not needed).
   if (settling_damping_ > 0)
-    out.push_back({"dem/hertz_mindlin settling damping", 1.0 / settling_damping_, false});
+    out.push_back({"dem/hertz_mindlin settling damping", n / settling_damping_, false});
 }
 
 template <int D>
@@ -776,6 +810,7 @@ Json HertzMindlin<D>::info() const {
     tr = std::min(tr, A.t_rayleigh);
   return {{"radius_m", radius_},
           {"rayleigh_time_s", tr},
+          {"substeps", substeps_},
           {"contacts_per_particle", evaluations_ ? contact_sum_ / evaluations_ : 0.0},
           {"max_contacts_per_particle", max_contacts_},
           {"contact_table_capacity", ContactList<D>::kCapacity},

@@ -32,13 +32,18 @@
 // Walls: analytic, from /sets/walls: in 2D the tanks' inner faces and the polylines as segments
 //   (a vertex contact counts once, and only when no segment next to it touches the particle),
 //   in 3D the tanks' inner faces.
-// Time step: the Rayleigh time t_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), times /time/cfl; no
-//   sub-cycling. A rigid clump (no internal contacts) gets t_R sqrt(m_eff / (N_s m)): its whole
-//   mass (m_eff, less with rotation) on the springs of its N_s surface particles.
+// Time step: the Rayleigh time t_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), times /time/cfl.
+//   A rigid clump (no internal contacts) gets t_R sqrt(m_eff / (N_s m)): its whole mass (m_eff,
+//   less with rotation) on the springs of its N_s surface particles. With `substeps` = n > 1 the
+//   free grains are advanced in n sub-steps per step (multiple time stepping,
+//   engine/integrator.hpp) under their contacts alone, gravity and the fluid's drag held over the
+//   step; the limit then bounds the sub-step, and the step may be n t_R cfl. The contacts are found
+//   in the step's neighbour grid in every sub-step (a grain moves a few per mille of a cell in a
+//   step).
 //
 // Parameters (/modules/dem/hertz_mindlin): materials/<set> (youngs_modulus [Pa], poisson [-],
 //   mass), materials/walls (rigid, or youngs_modulus and poisson), interactions [{sets, friction,
-//   restitution}], max_overlap [-].
+//   restitution}], max_overlap [-], substeps.
 // Reads: solid sets' position, velocity, angular velocity, mass. Writes: <set>/dem_acceleration,
 //   <set>/angular_acceleration, <set>/contacts.
 #pragma once
@@ -127,10 +132,12 @@ class HertzMindlin final : public Module<D> {
   };
   const PairLaw& law(std::size_t a, std::size_t b) const { return laws_[a * n_mat_ + b]; }
   double rigid_factor(const ParticleSet<D>& s, std::size_t material) const;
+  void evaluate(Scene<D>& sc, double dt, double now);
 
   std::vector<Material> materials_;  // the solid sets in solid_names_ order, then the walls
   double dx_, radius_, max_overlap_, thickness_, release_time_ = 0;
   double settling_damping_ = 0;
+  int substeps_ = 1;
   std::vector<std::string> solid_names_;
   std::vector<SolidSet> solids_;
   std::vector<PairLaw> laws_;  // n_mat x n_mat, the last material is the walls
