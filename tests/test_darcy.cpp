@@ -191,6 +191,10 @@ TEST(DarcyErgun, CoefficientsFromGrainSizeAndPorosity) {
   EXPECT_THROW(build_scene<2>(resolve_config(doc, reg), reg), ConfigError);
   doc["modules"]["coupling"]["darcy"] = {{"permeability", 0.01}, {"porosity", 0.4}};
   EXPECT_THROW(build_scene<2>(resolve_config(doc, reg), reg), ConfigError);
+  doc["modules"]["coupling"]["darcy"]["buoyancy"] = true;  // there it sets the grains' share
+  doc["modules"]["sph"]["wcsph"] = Json::object();         // (the buoyancy's pressure)
+  EXPECT_NO_THROW(build_scene<2>(resolve_config(doc, reg), reg));
+  doc["modules"].erase("sph");
   doc["modules"]["coupling"]["darcy"] = {{"law", "ergun"}, {"porosity", 0.4}};
   EXPECT_THROW(build_scene<2>(resolve_config(doc, reg), reg), ConfigError);
 }
@@ -368,6 +372,41 @@ TEST(DarcyStillWater, FixedPorousBlockMakesNoSpuriousFlow) {
               without, with);
   // The tank's own settling noise (a few per cent of sqrt(g H) at the surface) is the scale.
   EXPECT_LT(with, 1.2 * without);
+}
+
+// Buoyancy with the ergun law: a fixed porous block (bulk density 1500 kg/m^3, porosity 0.4)
+// under still water, the water's particles sharing its space. The pressure pushes on the grains'
+// own volume, (1 - n) of the block's: the vertical force on it is -M g + (1 - n) V rho_F g,
+// 0.6 of its weight with these numbers (0.33 with the bulk volume; 0.66 measured with a reaction
+// on the water, which then seeps down through the block).
+TEST(DarcyBuoyancy, ErgunPushesOnTheGrainsOwnVolume) {
+  Json doc = load_shipped("hydrostatic.json");
+  doc["time"]["end"] = 0.4;
+  doc["output"]["interval"] = 0.4;
+  doc["modules"]["sph"]["wcsph"]["still_water_level"] = 0.3;
+  doc["sets"]["box"] = {{"density", 1500.0},
+                        {"blocks", {{{"min", {0.15, 0.05}}, {"max", {0.35, 0.2}}}}},
+                        {"rigid", {{"translation", "none"}, {"rotation", false}}}};
+  doc["modules"]["coupling"]["darcy"] = {
+      {"law", "ergun"}, {"grain_diameter", 0.01}, {"porosity", 0.4}, {"buoyancy", true}};
+  const Registry& reg = registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  double force = 0, weight = 0;
+  int samples = 0;
+  sim.after_step = [&](const Scene<2>& sc) {
+    if (sc.time < 0.2) return;  // the tank's start-up
+    const auto& b = sc.find("box")->rigid;
+    force += b.F.y();
+    weight = b.mass * g;
+    ++samples;
+  };
+  sim.run();
+  force /= samples;
+  const double expected = -weight + 0.6 * (weight / 1500.0) * 1000.0;
+  std::printf(
+      "fixed porous block under water: vertical force %.2f N/m, expected %.2f (weight %.2f)\n",
+      force, expected, weight);
+  EXPECT_NEAR(force, expected, 0.03 * std::abs(expected));  // SPH's pressure gradient: 3 %
 }
 
 // Total momentum and mass of every set.

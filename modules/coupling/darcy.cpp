@@ -67,8 +67,10 @@ Json Darcy<D>::parameters(int) {
        {"grain_diameter",
         schema::number(
             {.doc = "law ergun: the grains' diameter D; required there", .unit = "m", .gt = 0.0})},
-       {"porosity", schema::number({.doc = "law ergun: the pore fraction n of the solid's volume; "
-                                           "required there",
+       {"porosity", schema::number({.doc = "the pore fraction n of the solid's volume; law "
+                                           "ergun: required (its a and b); law darcy: only "
+                                           "with buoyancy (the grains' share 1 - n of the "
+                                           "volume the pressure pushes on; 0 if not given)",
                                     .gt = 0.0,
                                     .lt = 1.0})},
        {"fluid_viscosity",
@@ -82,7 +84,8 @@ Json Darcy<D>::parameters(int) {
                                  "implicit", {"implicit", "explicit"})},
        {"buoyancy",
         schema::boolean("add the pressure-gradient force -V_P grad p on the solids (saturated "
-                        "porous bodies only; the paper has none)",
+                        "porous bodies only; the paper has none); V_P is the solid's bulk "
+                        "volume m / rho, times 1 - porosity where it is given",
                         false)},
        {"solver",
         schema::string("implicit solve: direct (where one rigid body is the only coupled solid, "
@@ -105,19 +108,24 @@ template <int D>
 Darcy<D>::Darcy(const Json& p, const Json& scene) {
   ergun_ = p["law"] == "ergun";
   const std::string law = ergun_ ? "ergun" : "darcy";
+  const bool buoyancy = p["buoyancy"].get<bool>();
   for (const char* key : {"permeability", "grain_diameter", "porosity"}) {
     const bool needed = (std::string(key) == "permeability") != ergun_;
+    if (!ergun_ && std::string(key) == "porosity" && buoyancy) continue;  // optional there
     if (needed && !p.contains(key))
       throw ConfigError(std::string(kPtr) + "/" + key,
                         "required with /modules/coupling/darcy/law = \"" + law + "\"");
     if (!needed && p.contains(key))
-      throw ConfigError(std::string(kPtr) + "/" + key,
-                        std::string("is not used by law \"") + law + "\"" +
-                            (ergun_ ? ": the ergun law derives its rate from grain_diameter and "
-                                      "porosity"
-                                    : ": set law = \"ergun\" to use the grains' size"));
+      throw ConfigError(
+          std::string(kPtr) + "/" + key,
+          std::string("is not used by law \"") + law + "\"" +
+              (ergun_ ? ": the ergun law derives its rate from grain_diameter and "
+                        "porosity"
+                      : ": set law = \"ergun\" to use the grains' size (porosity alone is taken "
+                        "with buoyancy = true)"));
   }
   eta_ = p["eta"].get<double>();
+  if (p.contains("porosity")) solid_share_ = 1 - p["porosity"].get<double>();
   if (!scene["sets"].contains("fluid"))
     throw ConfigError(kPtr, "coupling/darcy needs a 'fluid' set (/sets/fluid)");
   rho_fluid_ = scene["sets"]["fluid"]["density"].get<double>();
@@ -363,34 +371,27 @@ void Darcy<D>::buoyancy(const Kernel& W) {
   const auto& mf = fluid_->mass();
   const auto& rhof = fluid_->density();
   const auto& pf = *pressure_;
-  auto& af = *fluid_acc_;
-  // f_PF = -V_P V_F p_F grad_P W_PF on P, -f_PF on F.
-  auto pair_force = [&](const Pair& pr) -> V {
-    ParticleSet<D>& s = *solids_[pr.k].set;
-    const V r = s.position()[pr.j] - xf[pr.f];
-    const double vol_p = s.mass()[pr.j] / s.density()[pr.j];
-    const double vol_f = mf[pr.f] / rhof[pr.f];
-    return -vol_p * vol_f * pf[pr.f] * W.F(r.norm()) * r;
-  };
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, f_coupled_.size(), 512), [&](const auto& r) {
-    for (std::size_t q = r.begin(); q != r.end(); ++q) {
-      const Index i = f_coupled_[q];
-      V f = V::Zero();
-      for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p)
-        f -= pair_force(pairs_[p]);
-      af[i] += f / mf[i];
-    }
-  });
+  // f_P = -V_P sum_F V_F p_F grad_P W_PF on P alone (the SPH estimate of -V_P grad p): the fluid
+  // particles that share the solid's space hold the water of its pores and of its grains both,
+  // so their own pressure gradient already carries that water's weight; a reaction on them would
+  // load them with the grains' buoyancy a second time (docs/coupling.md, measured).
   for (auto& S : solids_) {
-    const auto& ms = S.set->mass();
+    ParticleSet<D>& s = *S.set;
+    const auto& xs = s.position();
+    const auto& ms = s.mass();
+    const auto& rhos = s.density();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S.coupled.size(), 256),
                       [&](const auto& r) {
                         for (std::size_t q = r.begin(); q != r.end(); ++q) {
                           const Index j = S.coupled[q];
                           V f = V::Zero();
-                          for (Index t = S.start[j]; t < S.start[j + 1]; ++t)
-                            f += pair_force(pairs_[S.pairs[t]]);
-                          (*S.acc)[j] += f / ms[j];
+                          for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
+                            const Pair& pr = pairs_[S.pairs[t]];
+                            const V d = xs[j] - xf[pr.f];
+                            f -= (mf[pr.f] / rhof[pr.f]) * pf[pr.f] * W.F(d.norm()) * d;
+                          }
+                          const double vol = solid_share_ * ms[j] / rhos[j];
+                          (*S.acc)[j] += vol * f / ms[j];
                         }
                       });
   }

@@ -40,10 +40,16 @@
 //   comparison; it is stable only while z_F + z_P < 2 on every pair (about beta dt (1 + rho_F /
 //   rho_P) < 2 in a uniform mixture), and the run stops with a message before it diverges.
 // Buoyancy (off by default; the paper has none): the pressure-gradient force on a saturated porous
-//   solid, -V_P grad p, in the pair form f_PF = -V_P V_F p_F grad_P W_PF on P and -f_PF on F
-//   (V_F = m_F / rho_F). Use it only for a body whose pores are filled with the fluid particles
-//   that share its space; for a dry or low-permeability body the water's pressure already reaches
-//   it through the drag (the fluid cannot enter, so it pushes), and the term would count it twice.
+//   solid, -V_P grad p, estimated as -V_P sum_F V_F p_F grad_P W_PF on P (V_F = m_F / rho_F;
+//   V_P = m_P / rho_P, the bulk volume, times 1 - n where the porosity n is given (required by
+//   the ergun law, optional with the darcy law): the grains' own volume). It acts on the solid
+//   alone: the fluid particles sharing the solid's space hold the water of its pores and of its
+//   grains both, so their pressure gradient already carries that water's weight, and a reaction
+//   would load them twice (the one exception to Newton's third law here: total momentum then
+//   changes by the buoyancy's impulse, carried by the walls through the water's pressure). Use it
+//   only for a body whose pores are filled with the fluid particles that share its space (loose
+//   grains under water); for a dry or low-permeability body the water's pressure already reaches it
+//   through the drag (the fluid cannot enter, so it pushes), and the term would count it twice.
 // Drag law (law = "ergun", for coarse grains, not in the paper): Ergun (1952), the pressure
 //   gradient a U + b U^2 through a bed of grains of diameter D and porosity n, a = 150 mu (1 - n)^2
 //   / (n^3 D^2), b = 1.75 rho_F (1 - n) / (n^3 D), read with U the fluid's velocity relative to
@@ -163,6 +169,7 @@ class Darcy final : public Module<D> {
   bool direct_ = true;  // /solver: the exact solve where one rigid body alone is coupled
   bool ergun_ = false;
   double ergun_a_ = 0, ergun_b_ = 0, rho_fluid_ = 1000;
+  double solid_share_ = 1;  // of a solid particle's bulk volume: 1 - porosity, 1 without one
   int max_iter_;
   bool implicit_ = true, buoyancy_ = false;
   KernelKind kernel_ = KernelKind::WendlandC2;
