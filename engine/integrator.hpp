@@ -46,6 +46,7 @@ class LeapfrogKDK {
 
   void drift(Scene<D>& sc) {
     const double dt = sc.dt;
+    if (sc.substep_rule) sc.substeps = sc.substep_rule(dt);
     for (std::size_t k = 0; k < sc.sets.size(); ++k) {
       ParticleSet<D>& s = *sc.sets[k];
       const std::size_t n = s.size();

@@ -508,6 +508,18 @@ void Scene<D>::rebuild_neighbours() {
 }
 
 template <int D>
+void Scene<D>::ensure_binned(std::size_t k) {
+  if (binned.size() != sets.size()) binned.resize(sets.size());
+  if (binned[k].cell.size() == sets[k]->size() && !binned[k].cell_start.empty()) return;
+  try {
+    grid.bin(sets[k]->position(), sets[k]->id(), binned[k]);
+  } catch (RunError& e) {
+    e.set = sets[k]->name();
+    throw;
+  }
+}
+
+template <int D>
 std::unique_ptr<Scene<D>> build_scene(const Json& cfg, const Registry& registry) {
   auto sc = std::make_unique<Scene<D>>();
   sc->config = cfg;

@@ -54,6 +54,9 @@ class Scene {
   // module's own node evaluates the last one, at the step's end positions.
   int substeps = 1;
   std::function<void(double h, double t)> fast_forces;
+  // Where set, the drift sets substeps = substep_rule(dt) at the start of each step (a module
+  // that picks as many sub-steps as its limit needs).
+  std::function<int(double dt)> substep_rule;
 
   // Time state.
   double time = 0;
@@ -86,6 +89,10 @@ class Scene {
   // Bins every moving set (fixed sets once) and, every reorder_interval steps, permutes each set's
   // memory into (cell, id) order for locality.
   void rebuild_neighbours();
+  // Bins set k, without reordering, where it has not been binned yet: after a resume the first
+  // step's DEM sub-steps look up neighbours before that step's rebuild. The memory order is the
+  // checkpoint's, so the bins equal those of the uninterrupted run.
+  void ensure_binned(std::size_t k);
 
  private:
   bool binned_once_ = false;

@@ -117,6 +117,28 @@ TEST(Checkpoint, DemContactHistorySurvivesSigkillAndResume) {
     ASSERT_EQ(read_file(fa[k]), read_file(fb[k])) << fa[k];
 }
 
+// DEM sub-steps (fixed and as many as each step needs) in the coupled granular flume: the first
+// step after a resume takes its sub-steps before that step's neighbour rebuild.
+TEST(Checkpoint, DemSubstepsSurviveSigkillAndResume) {
+  for (const char* substeps : {"5", "0"}) {
+    TempDir tmp;
+    const std::string cfg = std::string(UPM_CONFIG_DIR) + "/nthmp_bp5_d10mm.json";
+    const std::string args =
+        std::string(" --set /spacing=0.01 --set /time/end=0.5 --set /output/interval=0.02") +
+        " --set /output/checkpoint_interval=0.04 --set /modules/dem/hertz_mindlin/substeps=" +
+        substeps;
+    const fs::path full = tmp.path() / "full", part = tmp.path() / "part";
+    ASSERT_NO_FATAL_FAILURE(kill_and_resume("--config " + cfg + args, full, part));
+    expect_same_frames_of(full, part, "grains");
+    expect_same_frames_of(full, part, "fluid");
+    EXPECT_EQ(read_file(full / "wave_gauges.csv"), read_file(part / "wave_gauges.csv"));
+    const Json a = Json::parse(read_file(full / "summary.json"));
+    const Json b = Json::parse(read_file(part / "summary.json"));
+    EXPECT_EQ(a["steps"], b["steps"]) << "substeps " << substeps;
+    EXPECT_EQ(a["modules"]["dem/hertz_mindlin"], b["modules"]["dem/hertz_mindlin"]);
+  }
+}
+
 // The coupled state (the Darcy drag's carried velocities and accelerations, the rigid box, its
 // contacts with the tank, the wave gauges' series) survives a kill and resume.
 TEST(Checkpoint, CoupledSceneSurvivesSigkillAndResume) {

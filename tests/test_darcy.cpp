@@ -374,39 +374,50 @@ TEST(DarcyStillWater, FixedPorousBlockMakesNoSpuriousFlow) {
   EXPECT_LT(with, 1.2 * without);
 }
 
-// Buoyancy with the ergun law: a fixed porous block (bulk density 1500 kg/m^3, porosity 0.4)
-// under still water, the water's particles sharing its space. The pressure pushes on the grains'
-// own volume, (1 - n) of the block's: the vertical force on it is -M g + (1 - n) V rho_F g,
-// 0.6 of its weight with these numbers (0.33 with the bulk volume; 0.66 measured with a reaction
-// on the water, which then seeps down through the block).
+// Buoyancy with the ergun law: fixed porous blocks (bulk density 1500 kg/m^3, porosity 0.4), the
+// water's particles sharing their space. The pressure pushes on the grains' own volume, (1 - n) of
+// the block's, so a block under still water weighs -M g + (1 - n) V rho_F g, 0.6 of its weight with
+// these numbers (0.33 with the bulk volume; 0.66 measured with the pair form's reaction on the
+// water, which then seeps down through the block): in mid-water and resting on the floor (where
+// the kernel reaches into the wall and an SPH pressure-gradient sum over the fluid alone pushed it
+// into the floor). A dry block beside the wall, above the water, gets none.
 TEST(DarcyBuoyancy, ErgunPushesOnTheGrainsOwnVolume) {
   Json doc = load_shipped("hydrostatic.json");
   doc["time"]["end"] = 0.4;
   doc["output"]["interval"] = 0.4;
   doc["modules"]["sph"]["wcsph"]["still_water_level"] = 0.3;
-  doc["sets"]["box"] = {{"density", 1500.0},
-                        {"blocks", {{{"min", {0.15, 0.05}}, {"max", {0.35, 0.2}}}}},
-                        {"rigid", {{"translation", "none"}, {"rotation", false}}}};
+  const Json fixed = {{"translation", "none"}, {"rotation", false}};
+  auto block = [&](double x0, double y0, double x1, double y1) {
+    return Json{{"density", 1500.0},
+                {"blocks", {{{"min", {x0, y0}}, {"max", {x1, y1}}}}},
+                {"rigid", fixed}};
+  };
+  doc["sets"]["box"] = block(0.15, 0.05, 0.35, 0.2);  // mid-water
+  doc["sets"]["slide"] = block(0.38, 0.0, 0.5, 0.1);  // on the floor, against the right wall
+  doc["sets"]["grains"] = block(0.0, 0.4, 0.1, 0.5);  // dry, against the left wall
   doc["modules"]["coupling"]["darcy"] = {
       {"law", "ergun"}, {"grain_diameter", 0.01}, {"porosity", 0.4}, {"buoyancy", true}};
   const Registry& reg = registry();
   Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
-  double force = 0, weight = 0;
+  std::map<std::string, double> force, weight;
   int samples = 0;
   sim.after_step = [&](const Scene<2>& sc) {
     if (sc.time < 0.2) return;  // the tank's start-up
-    const auto& b = sc.find("box")->rigid;
-    force += b.F.y();
-    weight = b.mass * g;
+    for (const char* set : {"box", "slide", "grains"}) {
+      const auto& b = sc.find(set)->rigid;
+      force[set] += b.F.y();
+      weight[set] = b.mass * g;
+    }
     ++samples;
   };
   sim.run();
-  force /= samples;
-  const double expected = -weight + 0.6 * (weight / 1500.0) * 1000.0;
-  std::printf(
-      "fixed porous block under water: vertical force %.2f N/m, expected %.2f (weight %.2f)\n",
-      force, expected, weight);
-  EXPECT_NEAR(force, expected, 0.03 * std::abs(expected));  // SPH's pressure gradient: 3 %
+  for (const char* set : {"box", "slide", "grains"}) {
+    const double f = force[set] / samples, w = weight[set];
+    const double expected = std::string(set) == "grains" ? -w : -w + 0.6 * (w / 1500.0) * 1000.0;
+    std::printf("porous block '%s': vertical force %.3f N/m, expected %.3f (weight %.3f)\n", set, f,
+                expected, w);
+    EXPECT_NEAR(f, expected, 0.03 * std::abs(expected)) << set;  // the kernel sums: 3 %
+  }
 }
 
 // Total momentum and mass of every set.

@@ -701,6 +701,41 @@ TEST(DemSubsteps, HeldGravityKeepsMomentumAndEnergy) {
   }
 }
 
+// substeps = 0 takes as many sub-steps as each step needs: n = ceil(dt / (cfl t_R)), the same
+// numbers as that n given explicitly.
+TEST(DemSubsteps, AutomaticCountIsTheContactLimitsAndMatchesItGivenExplicitly) {
+  Json probe = substep_scene(1, 1e-6, -9.81);
+  probe["time"]["end"] = 1e-6;
+  const double tr = make_sim<2>(probe)
+                        ->run()
+                        .summary["modules"]["dem/hertz_mindlin"]["rayleigh_time_s"]
+                        .get<double>();
+  const double cfl = 0.02;           // grain_scene's
+  const double dt = 3.5 * cfl * tr;  // needs 4 sub-steps
+  auto run = [&](int substeps) {
+    auto sim = make_sim<2>(substep_scene(substeps, dt, -9.81));
+    GrainState mid;
+    long long steps = 0;
+    sim->after_step = [&](const Scene<2>& sc) {
+      if (sc.step == 1000) mid = grain_state(sc);  // before the end, whose last steps are shorter
+      steps = sc.step;
+    };
+    const auto report = sim->run();
+    EXPECT_GT(steps, 1000);
+    return std::make_pair(
+        mid, report.summary["modules"]["dem/hertz_mindlin"]["substeps_most"].get<int>());
+  };
+  const auto [automatic, most] = run(0);
+  const auto [explicit_n, given] = run(4);
+  EXPECT_EQ(most, 4);
+  EXPECT_EQ(given, 4);
+  ASSERT_EQ(automatic.x.size(), 6u);
+  for (std::size_t i = 0; i < automatic.x.size(); ++i) {
+    EXPECT_EQ(automatic.x[i], explicit_n.x[i]) << "grain " << i;
+    EXPECT_EQ(automatic.v[i], explicit_n.v[i]) << "grain " << i;
+  }
+}
+
 // Sub-steps are for free grains: a clump is refused, naming the key.
 TEST(DemSubsteps, RigidClumpIsRefused) {
   Json doc = grain_scene(2, 0.005, 0.3, 0.5, Json::array(), 0.01, -9.81);

@@ -83,9 +83,10 @@ Json Darcy<D>::parameters(int) {
                                  "rho_P) < 2)",
                                  "implicit", {"implicit", "explicit"})},
        {"buoyancy",
-        schema::boolean("add the pressure-gradient force -V_P grad p on the solids (saturated "
-                        "porous bodies only; the paper has none); V_P is the solid's bulk "
-                        "volume m / rho, times 1 - porosity where it is given",
+        schema::boolean("add the water's pressure on the solids, V_P rho_F (a_F - g) (grad p "
+                        "less the drag's share; saturated porous bodies only, on the solid "
+                        "alone; the paper has none); V_P is the solid's bulk volume m / rho, "
+                        "times 1 - porosity where it is given",
                         false)},
        {"solver",
         schema::string("implicit solve: direct (where one rigid body is the only coupled solid, "
@@ -163,8 +164,8 @@ Darcy<D>::Darcy(const Json& p, const Json& scene) {
   if (!solid) throw ConfigError(kPtr, "coupling/darcy needs a solid set (slide, box or grains)");
   if (buoyancy_ && !(scene.contains("modules") && scene["modules"].contains("sph")))
     throw ConfigError(std::string(kPtr) + "/buoyancy",
-                      "the buoyancy term needs the fluid "
-                      "pressure: enable /modules/sph/wcsph");
+                      "the buoyancy term needs the fluid's accelerations: enable "
+                      "/modules/sph/wcsph");
   kernel_ = kernel_kind(scene);
 }
 
@@ -173,7 +174,7 @@ void Darcy<D>::setup(Scene<D>& sc) {
   fluid_ = sc.find("fluid");
   fraction_ = &fluid_->template add<double>("solid_fraction", true);
   fluid_acc_ = &fluid_->template add<V>("darcy_acceleration", false);
-  if (!implicit_ || buoyancy_) fluid_->acceleration_sources.push_back(fluid_acc_);
+  if (!implicit_) fluid_->acceleration_sources.push_back(fluid_acc_);  // explicit drag
   if (implicit_) {
     fluid_v_prev_ = &fluid_->template add<V>("velocity_prev", false);
     fluid_drag_ = &fluid_->template add<V>("drag_acceleration", false);
@@ -366,40 +367,57 @@ void Darcy<D>::explicit_forces(double dt) {
 
 template <int D>
 template <class Kernel>
-void Darcy<D>::buoyancy(const Kernel& W) {
+void Darcy<D>::buoyancy(Scene<D>& sc, const Kernel& W) {
+  // B_P = V_P rho_F phi (a_F - g) on P alone: the pressure gradient on the grains' volume less
+  // their share of the drag, which the pair drag already carries (-grad p = rho_F (g - a_F) - D
+  // per unit volume from the fluid's momentum balance), so that a bed under steady seepage gets
+  // the head drop once and still water pushes it up by its Archimedes weight. a_F is the
+  // kernel-weighted mean of the fluid neighbours' total acceleration in the last step (their
+  // `acceleration`, with gravity, plus the implicit drag's `drag_acceleration`); phi, the fluid's
+  // share of the support outside the walls (sum_F V_F W / (1 - sum_w V_w W), at most 1), is 1
+  // under water, 0 in air and between at the surface. Wall particles count only in phi, so a
+  // grain on the floor keeps its full buoyancy and a dry grain beside a wall gets none.
   const auto& xf = fluid_->position();
   const auto& mf = fluid_->mass();
   const auto& rhof = fluid_->density();
-  const auto& pf = *pressure_;
-  // f_P = -V_P sum_F V_F p_F grad_P W_PF on P alone (the SPH estimate of -V_P grad p): the fluid
-  // particles that share the solid's space hold the water of its pores and of its grains both,
-  // so their own pressure gradient already carries that water's weight; a reaction on them would
-  // load them with the grains' buoyancy a second time (docs/coupling.md, measured).
+  const auto& af = fluid_->acceleration();
+  const std::vector<V>* df = implicit_ ? fluid_drag_ : nullptr;
+  ParticleSet<D>* walls = sc.find("walls");
+  const double support = W.support();
   for (auto& S : solids_) {
     ParticleSet<D>& s = *S.set;
     const auto& xs = s.position();
     const auto& ms = s.mass();
     const auto& rhos = s.density();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S.coupled.size(), 256),
-                      [&](const auto& r) {
-                        for (std::size_t q = r.begin(); q != r.end(); ++q) {
-                          const Index j = S.coupled[q];
-                          V f = V::Zero();
-                          for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
-                            const Pair& pr = pairs_[S.pairs[t]];
-                            const V d = xs[j] - xf[pr.f];
-                            f -= (mf[pr.f] / rhof[pr.f]) * pf[pr.f] * W.F(d.norm()) * d;
-                          }
-                          const double vol = solid_share_ * ms[j] / rhos[j];
-                          (*S.acc)[j] += vol * f / ms[j];
-                        }
-                      });
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, S.coupled.size(), 256), [&](const auto& r) {
+          for (std::size_t q = r.begin(); q != r.end(); ++q) {
+            const Index j = S.coupled[q];
+            V acc = V::Zero();
+            double fluid = 0, wall = 0;
+            for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
+              const Pair& pr = pairs_[S.pairs[t]];
+              const double w = (mf[pr.f] / rhof[pr.f]) * W.W((xs[j] - xf[pr.f]).norm());
+              fluid += w;
+              acc += w * (df ? V(af[pr.f] + (*df)[pr.f]) : af[pr.f]);
+            }
+            if (!(fluid > 0)) continue;
+            if (walls)
+              sc.grid.for_each_neighbour(xs[j], sc.cells(*walls), walls->position(), support,
+                                         [&](Index wl, const V&, double r2) {
+                                           wall += walls->mass()[wl] / walls->density()[wl] *
+                                                   W.W(std::sqrt(r2));
+                                         });
+            const double phi = std::min(1.0, fluid / std::max(1.0 - wall, 1e-12));
+            const double vol = solid_share_ * ms[j] / rhos[j];
+            (*S.acc)[j] += (vol * rho_fluid_ * phi / ms[j]) * (acc / fluid - sc.gravity);
+          }
+        });
   }
 }
 
 template <int D>
 void Darcy<D>::compute(Scene<D>& sc) {
-  if (buoyancy_ && !pressure_) pressure_ = &fluid_->template get<double>("pressure");
   with_kernel<D>(kernel_, h_, [&](const auto& kernel) { build_pairs(sc, kernel); });
   if (!implicit_ || buoyancy_) {
     std::fill(fluid_acc_->begin(), fluid_acc_->end(), V::Zero());
@@ -408,7 +426,7 @@ void Darcy<D>::compute(Scene<D>& sc) {
   }
   if (!implicit_) explicit_forces(sc.dt);
   if (buoyancy_) {
-    with_kernel<D>(kernel_, h_, [&](const auto& kernel) { buoyancy(kernel); });
+    with_kernel<D>(kernel_, h_, [&](const auto& kernel) { buoyancy(sc, kernel); });
   }
 }
 

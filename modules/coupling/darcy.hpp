@@ -1,5 +1,5 @@
 // coupling/darcy — the Darcy drag between the SPH water and the DEM solids (Jiang, Chen & Qiu,
-// Eq. 9-16), with Newton's third law exact.
+// Eq. 9-16), with Newton's third law exact for the drag.
 //
 // What it models: fluid and solid particles share space and exchange momentum only through a
 // drag proportional to their relative velocity. For every fluid particle F and solid particle P
@@ -39,17 +39,20 @@
 // scheme = "explicit": the drag is an ordinary acceleration at the half-step velocities, for
 //   comparison; it is stable only while z_F + z_P < 2 on every pair (about beta dt (1 + rho_F /
 //   rho_P) < 2 in a uniform mixture), and the run stops with a message before it diverges.
-// Buoyancy (off by default; the paper has none): the pressure-gradient force on a saturated porous
-//   solid, -V_P grad p, estimated as -V_P sum_F V_F p_F grad_P W_PF on P (V_F = m_F / rho_F;
-//   V_P = m_P / rho_P, the bulk volume, times 1 - n where the porosity n is given (required by
-//   the ergun law, optional with the darcy law): the grains' own volume). It acts on the solid
-//   alone: the fluid particles sharing the solid's space hold the water of its pores and of its
-//   grains both, so their pressure gradient already carries that water's weight, and a reaction
-//   would load them twice (the one exception to Newton's third law here: total momentum then
-//   changes by the buoyancy's impulse, carried by the walls through the water's pressure). Use it
-//   only for a body whose pores are filled with the fluid particles that share its space (loose
-//   grains under water); for a dry or low-permeability body the water's pressure already reaches it
-//   through the drag (the fluid cannot enter, so it pushes), and the term would count it twice.
+// Buoyancy (off by default; the paper has none): the water's pressure on a saturated porous
+//   solid, on the solid alone: B_P = V_P rho_F phi (a_F - g), with V_P = m_P / rho_P (the bulk
+//   volume) times 1 - n where the porosity n is given, a_F the kernel-weighted mean total
+//   acceleration of the fluid neighbours in the last step (with the implicit drag's), and phi
+//   the fluid's share of the support outside the walls (1 under water, 0 in air). It is
+//   -V_P grad p less the drag's share on V_P, which the pair drag already carries: still water
+//   lifts the grains by their Archimedes weight, a bed under steady seepage takes the head drop
+//   once. No reaction on the fluid: the fluid particles sharing the solid's space hold the water
+//   of its pores and of its grains both, and carry that water's weight already (the one exception
+//   to Newton's third law here; total momentum changes by the buoyancy's impulse, carried by the
+//   walls). Use it only for a body whose pores are filled with the fluid particles that share its
+//   space (loose grains under water); for a dry or low-permeability body the water's pressure
+//   already reaches it through the drag (the fluid cannot enter, so it pushes), and the term would
+//   count it twice.
 // Drag law (law = "ergun", for coarse grains, not in the paper): Ergun (1952), the pressure
 //   gradient a U + b U^2 through a bed of grains of diameter D and porosity n, a = 150 mu (1 - n)^2
 //   / (n^3 D^2), b = 1.75 rho_F (1 - n) / (n^3 D), read with U the fluid's velocity relative to
@@ -63,7 +66,8 @@
 // Parameters (/modules/coupling/darcy): law, permeability K [m/s] and eta [-] (darcy),
 //   grain_diameter D [m], porosity n [-] and fluid_viscosity nu [m^2/s] (ergun), scheme, buoyancy,
 //   tolerance [-], max_iterations.
-// Reads: fluid position, velocity, mass, density, pressure (buoyancy); solid sets' position,
+// Reads: fluid position, velocity, mass, density, acceleration and the walls' volumes (buoyancy);
+// solid sets' position,
 //   velocity, mass, density. Writes: fluid solid_fraction, <set>/darcy_acceleration (explicit
 //   drag and buoyancy); in the kick, the velocities of the coupled particles and rigid bodies.
 #pragma once
@@ -150,7 +154,7 @@ class Darcy final : public Module<D> {
   void build_pairs(Scene<D>& sc, const Kernel& kernel);
   void explicit_forces(double dt);
   template <class Kernel>
-  void buoyancy(const Kernel& kernel);
+  void buoyancy(Scene<D>& sc, const Kernel& kernel);
   // The velocity of solid particle j of set k in solve slot s (a rigid body's V + Omega x r).
   V solid_velocity(const Solid& S, Index j, int s) const;
   void apply(double dt, int src, int dst);  // dst = (M + dt L_theta) src
@@ -180,7 +184,6 @@ class Darcy final : public Module<D> {
   std::vector<V>* fluid_v_prev_ = nullptr;
   std::vector<V>* fluid_drag_ = nullptr;
   std::vector<double>* fraction_ = nullptr;
-  std::vector<double>* pressure_ = nullptr;
   std::vector<Solid> solids_;
   // Pairs of the current step, grouped by fluid slot (CSR).
   std::vector<Index> f_start_;

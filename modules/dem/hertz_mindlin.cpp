@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <numbers>
@@ -23,6 +24,7 @@ using schema::Json;
 namespace {
 
 constexpr const char* kPtr = "/modules/dem/hertz_mindlin";
+constexpr int kMaxSubsteps = 64;
 const double kSqrt56 = std::sqrt(5.0 / 6.0);
 
 // The dimensionless clipped Hertz law with Tsuji damping: x'' = -max(0, x^1.5 + sqrt(5) b x^0.25
@@ -152,10 +154,11 @@ Json HertzMindlin<D>::parameters(int) {
                                 "under their contacts, the fluid's drag and gravity held over the "
                                 "step; the contact limit then bounds the sub-step, so the step "
                                 "may be this many times longer. Free grains only (no rigid "
-                                "clump); 1 = off",
+                                "clump); 1 = off; 0 = as many as the contact limit needs at each "
+                                "step (at most 64)",
                          .def = 1,
-                         .min = 1,
-                         .max = 64})}});
+                         .min = 0,
+                         .max = kMaxSubsteps})}});
 }
 
 template <int D>
@@ -462,7 +465,7 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     ss.t_rayleigh = std::numbers::pi * radius_ * std::sqrt(rho_eff / ss.material.G) /
                     (0.1631 * ss.material.nu + 0.8766);
     if (s->rigid.enabled) ss.t_rayleigh *= rigid_factor(*s, k);
-    if (substeps_ > 1) {
+    if (substeps_ != 1) {
       // A clump's motion is its body's (the integrator's rigid kick); sub-stepping it would need
       // the body's sums in every sub-step.
       if (s->rigid.enabled)
@@ -473,9 +476,20 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     }
     solids_.push_back(std::move(ss));
   }
-  if (substeps_ > 1) {
-    sc.substeps = substeps_;
-    sc.fast_forces = [this, &sc](double h, double t) { evaluate(sc, h, t); };
+  if (substeps_ != 1) sc.fast_forces = [this, &sc](double h, double t) { evaluate(sc, h, t); };
+  if (substeps_ > 1) sc.substeps = substeps_;
+  if (substeps_ == 0) {  // as many as the step needs: h <= cfl t_R and h <= 1 / settling rate
+    double t = INFINITY;
+    for (const auto& A : solids_)
+      t = std::min(t, A.t_rayleigh);
+    sc.substep_rule = [this, &sc, t](double dt) {
+      double n = std::ceil(dt / (sc.cfl * t) * (1 - 1e-12));
+      if (settling_damping_ > 0 && sc.time + dt < release_time_)
+        n = std::max(n, std::ceil(dt * settling_damping_ * (1 - 1e-12)));
+      const int k = std::clamp(static_cast<int>(n), 1, kMaxSubsteps);
+      substeps_used_ = std::max(substeps_used_, k);
+      return k;
+    };
   }
 }
 
@@ -493,13 +507,15 @@ std::vector<std::string> HertzMindlin<D>::writes() const {
 template <int D>
 void HertzMindlin<D>::compute(Scene<D>& sc) {
   // The positions at the step's end; with sub-steps, the end of the last one.
-  evaluate(sc, sc.dt / substeps_, sc.time + sc.dt);
+  evaluate(sc, sc.dt / sc.substeps, sc.time + sc.dt);
 }
 
 // dt: the (sub-)step the tangential springs and the rolling cap advance over; now: the time of the
 // positions this evaluation sees.
 template <int D>
 void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
+  for (const auto& A : solids_)  // the first sub-steps after a resume come before any rebuild
+    sc.ensure_binned(A.scene_index);
   const bool before_release = now < release_time_;
   const bool settling = before_release && settling_damping_ > 0;
   const double r = radius_;
@@ -766,9 +782,9 @@ void HertzMindlin<D>::dt_limits(std::vector<DtLimit>& out) const {
   for (const auto& A : solids_)
     t = std::min(t, A.t_rayleigh);
   // With sub-steps both limits bound the sub-step, dt / substeps.
-  const double n = substeps_;
+  const double n = substeps_ == 0 ? kMaxSubsteps : substeps_;
   out.push_back(
-      {substeps_ > 1 ? "dem/hertz_mindlin Rayleigh (per sub-step)" : "dem/hertz_mindlin Rayleigh",
+      {substeps_ != 1 ? "dem/hertz_mindlin Rayleigh (per sub-step)" : "dem/hertz_mindlin Rayleigh",
        n * t});
   // Explicit damping decays monotonically while rate x dt <= 1 (the cfl factor is not needed).
   if (settling_damping_ > 0)
@@ -811,6 +827,7 @@ Json HertzMindlin<D>::info() const {
   return {{"radius_m", radius_},
           {"rayleigh_time_s", tr},
           {"substeps", substeps_},
+          {"substeps_most", substeps_ == 0 ? substeps_used_ : substeps_},
           {"contacts_per_particle", evaluations_ ? contact_sum_ / evaluations_ : 0.0},
           {"max_contacts_per_particle", max_contacts_},
           {"contact_table_capacity", ContactList<D>::kCapacity},
@@ -821,7 +838,8 @@ template <int D>
 Json HertzMindlin<D>::save_state() const {
   return {{"contact_sum", contact_sum_},
           {"evaluations", evaluations_},
-          {"max_contacts", max_contacts_}};
+          {"max_contacts", max_contacts_},
+          {"substeps_used", substeps_used_}};
 }
 
 template <int D>
@@ -834,6 +852,7 @@ void HertzMindlin<D>::load_state(const Json& s) {
   contact_sum_ = s.at("contact_sum").get<double>();
   evaluations_ = s.at("evaluations").get<long long>();
   max_contacts_ = s.value("max_contacts", 0);  // (absent in checkpoints from before it)
+  substeps_used_ = s.value("substeps_used", 0);
 }
 
 template class HertzMindlin<2>;

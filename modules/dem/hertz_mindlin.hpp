@@ -37,9 +37,10 @@
 //   less with rotation) on the springs of its N_s surface particles. With `substeps` = n > 1 the
 //   free grains are advanced in n sub-steps per step (multiple time stepping,
 //   engine/integrator.hpp) under their contacts alone, gravity and the fluid's drag held over the
-//   step; the limit then bounds the sub-step, and the step may be n t_R cfl. The contacts are found
-//   in the step's neighbour grid in every sub-step (a grain moves a few per mille of a cell in a
-//   step).
+//   step; the limit then bounds the sub-step, and the step may be n t_R cfl (substeps = 0: as many
+//   as each step needs, at most 64, so that the other modules bound the step). The contacts are
+//   found in the step's neighbour grid in every sub-step (a grain moves a few per mille of a cell
+//   in a step).
 //
 // Parameters (/modules/dem/hertz_mindlin): materials/<set> (youngs_modulus [Pa], poisson [-],
 //   mass), materials/walls (rigid, or youngs_modulus and poisson), interactions [{sets, friction,
@@ -137,7 +138,8 @@ class HertzMindlin final : public Module<D> {
   std::vector<Material> materials_;  // the solid sets in solid_names_ order, then the walls
   double dx_, radius_, max_overlap_, thickness_, release_time_ = 0;
   double settling_damping_ = 0;
-  int substeps_ = 1;
+  int substeps_ = 1;       // 0: as many as each step needs (Scene::substep_rule)
+  int substeps_used_ = 0;  // the most sub-steps one step took (substeps = 0)
   std::vector<std::string> solid_names_;
   std::vector<SolidSet> solids_;
   std::vector<PairLaw> laws_;  // n_mat x n_mat, the last material is the walls
