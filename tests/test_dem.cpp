@@ -736,6 +736,37 @@ TEST(DemSubsteps, AutomaticCountIsTheContactLimitsAndMatchesItGivenExplicitly) {
   }
 }
 
+// With many sub-steps the step could let a fast grain cross more than the grid's margin (the cell
+// less the contact range) before the next rebuild; the step is bounded so that it travels at most
+// half of it.
+TEST(DemSubsteps, FastGrainsBoundTheStepByTheirTravel) {
+  const double R = 0.005;
+  const double v = 5.0;
+  Json pts = Json::array({{{"position", {-0.1, 0.1}}, {"velocity", {v, 0.0}}},
+                          {{"position", {0.1, 0.1}}, {"velocity", {-v, 0.0}}}});
+  Json doc = grain_scene(2, R, 0.3, 0.6, pts, 0.05, 0.0);
+  doc["time"]["cfl"] = 0.2;
+  doc["time"]["dt_max"] = 0.01;
+  doc["modules"]["dem"]["hertz_mindlin"]["substeps"] = 0;
+  doc["modules"]["dem"]["hertz_mindlin"]["max_overlap"] = 0.5;  // Hertz at 10 m/s: about 0.15 r
+  auto sim = make_sim<2>(doc);
+  double v_prev = v, worst = 0;  // the fastest grain at the step's start, the largest travel
+  sim->after_step = [&](const Scene<2>& sc) {
+    const double reach = sc.grid.cell_size() - 2 * R;
+    worst = std::max(worst, sc.dt * v_prev / reach);
+    v_prev = 0;
+    for (const auto& u : sc.find("grains")->velocity())
+      v_prev = std::max(v_prev, u.norm());
+  };
+  const auto report = sim->run();
+  const auto& bound = report.summary["dt_s"]["binding_steps"];
+  std::cout << "fast grains: largest travel in a step " << worst << " of the margin, bound by "
+            << bound.dump() << "\n";
+  EXPECT_TRUE(bound.contains("dem/hertz_mindlin sub-step travel")) << bound.dump();
+  EXPECT_LE(worst, 0.5 * (1 + 1e-9));
+  EXPECT_GT(report.summary["max_contacts_per_particle"].get<int>(), 0);  // they met
+}
+
 // Sub-steps are for free grains: a clump is refused, naming the key.
 TEST(DemSubsteps, RigidClumpIsRefused) {
   Json doc = grain_scene(2, 0.005, 0.3, 0.5, Json::array(), 0.01, -9.81);

@@ -508,6 +508,14 @@ template <int D>
 void HertzMindlin<D>::compute(Scene<D>& sc) {
   // The positions at the step's end; with sub-steps, the end of the last one.
   evaluate(sc, sc.dt / sc.substeps, sc.time + sc.dt);
+  if (substeps_ != 1) {  // the sub-steps find contacts in the step's grid: bound the travel
+    double v2 = 0;
+    for (const auto& A : solids_)
+      for (const auto& v : A.set->velocity())
+        v2 = std::max(v2, v.squaredNorm());
+    vmax_ = std::sqrt(v2);
+    reach_ = sc.grid.cell_size() - 2 * radius_;
+  }
 }
 
 // dt: the (sub-)step the tangential springs and the rolling cap advance over; now: the time of the
@@ -786,6 +794,11 @@ void HertzMindlin<D>::dt_limits(std::vector<DtLimit>& out) const {
   out.push_back(
       {substeps_ != 1 ? "dem/hertz_mindlin Rayleigh (per sub-step)" : "dem/hertz_mindlin Rayleigh",
        n * t});
+  // Sub-steps look up contacts in the grid binned at the step's start: a grain may travel at most
+  // half the cell's margin beyond the contact range in one step (a neighbour further out would
+  // be missed).
+  if (substeps_ != 1 && vmax_ > 0 && reach_ > 0)
+    out.push_back({"dem/hertz_mindlin sub-step travel", 0.5 * reach_ / vmax_, false});
   // Explicit damping decays monotonically while rate x dt <= 1 (the cfl factor is not needed).
   if (settling_damping_ > 0)
     out.push_back({"dem/hertz_mindlin settling damping", n / settling_damping_, false});
@@ -839,7 +852,9 @@ Json HertzMindlin<D>::save_state() const {
   return {{"contact_sum", contact_sum_},
           {"evaluations", evaluations_},
           {"max_contacts", max_contacts_},
-          {"substeps_used", substeps_used_}};
+          {"substeps_used", substeps_used_},
+          {"vmax", vmax_},
+          {"reach", reach_}};
 }
 
 template <int D>
@@ -853,6 +868,8 @@ void HertzMindlin<D>::load_state(const Json& s) {
   evaluations_ = s.at("evaluations").get<long long>();
   max_contacts_ = s.value("max_contacts", 0);  // (absent in checkpoints from before it)
   substeps_used_ = s.value("substeps_used", 0);
+  vmax_ = s.value("vmax", 0.0);
+  reach_ = s.value("reach", 0.0);
 }
 
 template class HertzMindlin<2>;

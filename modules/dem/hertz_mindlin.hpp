@@ -39,8 +39,8 @@
 //   engine/integrator.hpp) under their contacts alone, gravity and the fluid's drag held over the
 //   step; the limit then bounds the sub-step, and the step may be n t_R cfl (substeps = 0: as many
 //   as each step needs, at most 64, so that the other modules bound the step). The contacts are
-//   found in the step's neighbour grid in every sub-step (a grain moves a few per mille of a cell
-//   in a step).
+//   found in the step's neighbour grid in every sub-step; the step is bounded so that the fastest
+//   grain travels at most half the cell's margin beyond the contact range.
 //
 // Parameters (/modules/dem/hertz_mindlin): materials/<set> (youngs_modulus [Pa], poisson [-],
 //   mass), materials/walls (rigid, or youngs_modulus and poisson), interactions [{sets, friction,
@@ -138,8 +138,10 @@ class HertzMindlin final : public Module<D> {
   std::vector<Material> materials_;  // the solid sets in solid_names_ order, then the walls
   double dx_, radius_, max_overlap_, thickness_, release_time_ = 0;
   double settling_damping_ = 0;
-  int substeps_ = 1;       // 0: as many as each step needs (Scene::substep_rule)
-  int substeps_used_ = 0;  // the most sub-steps one step took (substeps = 0)
+  int substeps_ = 1;  // 0: as many as each step needs (Scene::substep_rule)
+  int substeps_used_ = 0;
+  double vmax_ = 0, reach_ = 0;  // with sub-steps: the fastest solid, the grid cell less 2 r  //
+                                 // the most sub-steps one step took (substeps = 0)
   std::vector<std::string> solid_names_;
   std::vector<SolidSet> solids_;
   std::vector<PairLaw> laws_;  // n_mat x n_mat, the last material is the walls
