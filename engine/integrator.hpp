@@ -16,9 +16,9 @@
 //   v += dt/2 a_slow(n)
 //   n times: v += h/2 f ;  x += h v ;  f = f(x) ;  v += h/2 f
 //   v += dt/2 a_slow(n+1)
-// where the last f(x) is the module's node and its h/2 kick is part of the kick stage. Each
-// sub-step and the outer step are symplectic maps, so the whole is (Tuckerman, Berne & Martyna
-// 1992).
+// where the last f(x) is the module's node and its h/2 kick is part of the kick stage. For
+// conservative forces each sub-step and the outer step are symplectic maps, so the whole is
+// (Tuckerman, Berne & Martyna 1992); the contacts' damping and the drag are not conservative.
 //
 // Positions and velocities follow the symplectic velocity-Verlet map (exact for constant
 // acceleration); scalars follow the trapezoidal (Heun) rule. Between steps the integrator carries

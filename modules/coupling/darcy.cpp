@@ -419,11 +419,10 @@ void Darcy<D>::buoyancy(Scene<D>& sc, const Kernel& W) {
 template <int D>
 void Darcy<D>::compute(Scene<D>& sc) {
   with_kernel<D>(kernel_, h_, [&](const auto& kernel) { build_pairs(sc, kernel); });
-  if (!implicit_ || buoyancy_) {
-    std::fill(fluid_acc_->begin(), fluid_acc_->end(), V::Zero());
+  if (!implicit_) std::fill(fluid_acc_->begin(), fluid_acc_->end(), V::Zero());  // explicit drag
+  if (!implicit_ || buoyancy_)
     for (auto& S : solids_)
       std::fill(S.acc->begin(), S.acc->end(), V::Zero());
-  }
   if (!implicit_) explicit_forces(sc.dt);
   if (buoyancy_) {
     with_kernel<D>(kernel_, h_, [&](const auto& kernel) { buoyancy(sc, kernel); });
