@@ -55,7 +55,7 @@ class LeapfrogKDK {
       auto& v = s.velocity();
       const auto& a = s.acceleration();
       const bool moving = s.moving() && !s.rigid.enabled;
-      const bool fast = moving && substepped(sc, s);
+      const bool fast = substepped(sc, s);
       auto* w = s.angular_velocity;
       const auto* alpha = s.angular_acceleration;
       if (s.rigid.enabled) drift_rigid(s, dt);
@@ -101,7 +101,7 @@ class LeapfrogKDK {
     auto each_fast = [&](auto&& body) {
       for (auto& sp : sc.sets) {
         ParticleSet<D>& s = *sp;
-        if (!s.moving() || s.rigid.enabled || !substepped(sc, s)) continue;
+        if (!substepped(sc, s)) continue;
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.size(), 2048),
                           [&](const auto& r) { body(s, r); });
       }
@@ -139,7 +139,7 @@ class LeapfrogKDK {
       auto& v = s.velocity();
       auto& a = s.acceleration();
       const bool moving = s.moving();
-      const bool fast = moving && !s.rigid.enabled && substepped(sc, s);
+      const bool fast = substepped(sc, s);
       // The fast sets close their last sub-step: h / 2 of the fast force, dt / 2 of the rest.
       const double h = fast ? sc.dt / sc.substeps : dt;
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
@@ -177,9 +177,10 @@ class LeapfrogKDK {
     // each module's velocity_solve is a node of its own after the kick (Simulation::build_graph).
   }
 
-  // Whether the set is advanced in sub-steps (Scene::substeps).
+  // Whether the set is advanced in sub-steps (Scene::substeps): a moving set of free particles
+  // with a fast acceleration (a module refuses one on a rigid set).
   static bool substepped(const Scene<D>& sc, const ParticleSet<D>& s) {
-    return sc.substeps > 1 && s.fast_acceleration != nullptr;
+    return sc.substeps > 1 && s.fast_acceleration != nullptr && s.moving() && !s.rigid.enabled;
   }
   // Gravity and every acceleration source but the fast one, summed in the kick's order.
   static Vec<D> slow_acceleration(const Scene<D>& sc, const ParticleSet<D>& s, std::size_t i) {

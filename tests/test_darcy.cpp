@@ -416,7 +416,7 @@ TEST(DarcyBuoyancy, ErgunPushesOnTheGrainsOwnVolume) {
     const double expected = std::string(set) == "grains" ? -w : -w + 0.6 * (w / 1500.0) * 1000.0;
     std::printf("porous block '%s': vertical force %.3f N/m, expected %.3f (weight %.3f)\n", set, f,
                 expected, w);
-    EXPECT_NEAR(f, expected, 0.03 * std::abs(expected)) << set;  // the kernel sums: 3 %
+    EXPECT_NEAR(f, expected, 0.01 * std::abs(expected)) << set;  // the kernel sums: 1 %
   }
 }
 

@@ -696,7 +696,7 @@ TEST(DemSubsteps, HeldGravityKeepsMomentumAndEnergy) {
     const auto sub = drift(n);
     std::cout << "relative energy change: steps of h " << plain.first << ", " << n
               << " sub-steps of h " << sub.first << "\n";
-    EXPECT_LT(sub.first, 3 * plain.first);  // 0.8e-4 here; the end falls within a bounce
+    EXPECT_LT(sub.first, 3 * plain.first);  // 8.2e-5 and up to 1.6e-4 (the end is mid-bounce)
     EXPECT_NEAR(sub.second, plain.second, 0.01 * plain.second);  // the same bouncing
   }
 }

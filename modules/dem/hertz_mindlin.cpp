@@ -476,6 +476,7 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     }
     solids_.push_back(std::move(ss));
   }
+  reach_ = sc.grid.cell_size() - 2 * radius_;
   if (substeps_ != 1) sc.fast_forces = [this, &sc](double h, double t) { evaluate(sc, h, t); };
   if (substeps_ > 1) sc.substeps = substeps_;
   if (substeps_ == 0) {  // as many as the step needs: h <= cfl t_R and h <= 1 / settling rate
@@ -514,7 +515,6 @@ void HertzMindlin<D>::compute(Scene<D>& sc) {
       for (const auto& v : A.set->velocity())
         v2 = std::max(v2, v.squaredNorm());
     vmax_ = std::sqrt(v2);
-    reach_ = sc.grid.cell_size() - 2 * radius_;
   }
 }
 
@@ -853,8 +853,7 @@ Json HertzMindlin<D>::save_state() const {
           {"evaluations", evaluations_},
           {"max_contacts", max_contacts_},
           {"substeps_used", substeps_used_},
-          {"vmax", vmax_},
-          {"reach", reach_}};
+          {"vmax", vmax_}};
 }
 
 template <int D>
@@ -869,7 +868,6 @@ void HertzMindlin<D>::load_state(const Json& s) {
   max_contacts_ = s.value("max_contacts", 0);  // (absent in checkpoints from before it)
   substeps_used_ = s.value("substeps_used", 0);
   vmax_ = s.value("vmax", 0.0);
-  reach_ = s.value("reach", 0.0);
 }
 
 template class HertzMindlin<2>;

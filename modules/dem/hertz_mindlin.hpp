@@ -138,10 +138,10 @@ class HertzMindlin final : public Module<D> {
   std::vector<Material> materials_;  // the solid sets in solid_names_ order, then the walls
   double dx_, radius_, max_overlap_, thickness_, release_time_ = 0;
   double settling_damping_ = 0;
-  int substeps_ = 1;  // 0: as many as each step needs (Scene::substep_rule)
-  int substeps_used_ = 0;
-  double vmax_ = 0, reach_ = 0;  // with sub-steps: the fastest solid, the grid cell less 2 r  //
-                                 // the most sub-steps one step took (substeps = 0)
+  int substeps_ = 1;       // 0: as many as each step needs (Scene::substep_rule)
+  int substeps_used_ = 0;  // the most sub-steps one step took (substeps = 0)
+  double vmax_ = 0;        // with sub-steps: the fastest solid at the last step's end
+  double reach_ = 0;       // the grid cell less the contact range 2 r
   std::vector<std::string> solid_names_;
   std::vector<SolidSet> solids_;
   std::vector<PairLaw> laws_;  // n_mat x n_mat, the last material is the walls
