@@ -44,6 +44,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(valijson REQUIRED)
 find_package(GTest REQUIRED)
+find_package(hwy REQUIRED)
 
 enable_testing()
 

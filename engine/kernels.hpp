@@ -27,6 +27,7 @@ class CubicSpline {
         alpha_(D == 2 ? 10.0 / (7.0 * std::numbers::pi * h * h)
                       : 1.0 / (std::numbers::pi * h * h * h)) {}
   double support() const { return 2.0 * h_; }
+  double normalisation() const { return alpha_; }  // alpha_D
   double W(double r) const {
     const double q = r * inv_h_;
     if (q < 1.0) return alpha_ * (1.0 - 1.5 * q * q + 0.75 * q * q * q);
@@ -60,6 +61,7 @@ class WendlandC2 {
         alpha_(D == 2 ? 7.0 / (4.0 * std::numbers::pi * h * h)
                       : 21.0 / (16.0 * std::numbers::pi * h * h * h)) {}
   double support() const { return 2.0 * h_; }
+  double normalisation() const { return alpha_; }  // alpha_D
   double W(double r) const {
     const double q = r * inv_h_;
     if (q >= 2.0) return 0.0;

@@ -50,6 +50,7 @@ class NeighbourGrid {
   }
 
   double cell_size() const { return cell_size_; }
+  const V& lower() const { return lo_; }  // the domain's lower corner, the first cell's origin
   std::size_t cell_count() const { return ncells_; }
   // Cells of one plane of constant last coordinate (a row in 2D): cells are numbered x fastest.
   std::size_t plane_cells() const { return ncells_ / static_cast<std::size_t>(n_[D - 1]); }

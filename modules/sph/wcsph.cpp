@@ -1,5 +1,7 @@
 #include "modules/sph/wcsph.hpp"
 
+#include "modules/sph/pair_rows.hpp"
+
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/parallel_reduce.h>
 
@@ -230,6 +232,9 @@ void WcSph<D>::prepass(Scene<D>& sc) {
   const double floor = clip_negative_ ? rho0_ : rho0_ * (1.0 - density_limit_);
   const double cexp = 0.5 * (gamma_ - 1.0);
   const auto& sorted = sc.cells(*fluid_).sorted;
+  rows_.resize(n);
+  const V lo = sc.grid.lower();
+  const double cell_size = sc.grid.cell_size();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
     for (std::size_t k = r.begin(); k != r.end(); ++k) {
       const std::size_t i = sorted[k];
@@ -249,6 +254,18 @@ void WcSph<D>::prepass(Scene<D>& sc) {
                   p[i] / (rho[i] * rho[i]),
                   gamma_ == 7.0 ? c0_ * ratio * ratio * ratio : c0_ * std::pow(ratio, cexp),
                   m[i] / rho[i]};
+      // The vector pair loop's copy (pair_rows.hpp): float, positions relative to the cell.
+      const std::array<int, D> c = sc.grid.coords(x[i]);  // as binned: x is unchanged since
+      for (int d = 0; d < D; ++d) {
+        rows_.xl[d][k] = static_cast<float>(x[i][d] - (lo[d] + c[d] * cell_size));
+        rows_.cell[d][k] = static_cast<float>(c[d]);
+        rows_.v[d][k] = static_cast<float>(v[i][d]);
+      }
+      rows_.drho[k] = static_cast<float>(rho[i] - rho0_);
+      rows_.p_rho2[k] = static_cast<float>(pack_[k].p_rho2);
+      rows_.sound[k] = static_cast<float>(pack_[k].sound);
+      rows_.m[k] = static_cast<float>(m[i]);
+      rows_.vol[k] = static_cast<float>(pack_[k].vol);
     }
   });
   if (bad) {
@@ -365,90 +382,77 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   });
   offset_[0] = 0;
   for (std::size_t b = 0; b < nb; ++b) {
-    offset_[b + 1] = offset_[b] + (reach_[b] - block_start_[b]);
+    offset_[b + 1] = offset_[b] + (reach_[b] - block_start_[b]) + kRowPad;
     reach_max_[b] = std::max(reach_[b], b ? reach_max_[b - 1] : 0);
   }
-  sums_.resize(offset_[nb]);
+  for (int d = 0; d < D; ++d)
+    sum_f_[d].resize(offset_[nb]);
+  sum_dr_.resize(offset_[nb]);
+  sum_close_.resize(offset_[nb]);
   if (n)
-    buffer_max_ = std::max(buffer_max_, static_cast<double>(offset_[nb]) / static_cast<double>(n));
+    buffer_max_ = std::max(buffer_max_, static_cast<double>(offset_[nb] - nb * kRowPad) /
+                                            static_cast<double>(n));
 
-  // Pass 1: each pair once, in rank order inside each block.
+  // Pass 1: each pair once, in rank order inside each block: the fluid-fluid pairs in the vector
+  // loop (pair_rows.hpp), then each particle's fluid-wall pairs.
+  RowConstants kc{};
+  kc.h = h;
+  kc.alpha_k = kernel.normalisation();
+  kc.rc2 = support * support;
+  kc.close2 = close2;
+  kc.cell_size = sc.grid.cell_size();
+  kc.two_rho0 = 2.0 * rho0_;
+  kc.eta2 = eta2;
+  kc.visc4 = visc4;
+  kc.diff = diffuse ? diff : 0.0;
+  kc.hydro_rho0 = fourtakas ? hydro * rho0_ : 0.0;
+  kc.alpha = alpha;
+  for (int d = 0; d < D; ++d)
+    kc.g[d] = g[d];
+  kc.wendland = kernel_ == KernelKind::WendlandC2;
   const double mu_all = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, nb, 1), 0.0,
       [&](const tbb::blocked_range<std::size_t>& r, double mu_max) {
-        typename NeighbourGrid<D>::Gathered nbr;
         for (std::size_t b = r.begin(); b != r.end(); ++b) {
           const std::size_t s = block_start_[b], e = block_start_[b + 1];
-          Sum* sum = sums_.data() + offset_[b];  // sum[j - s]: rank j
-          std::fill(sum, sum + (reach_[b] - s), Sum{V::Zero(), 0.0, 0});
+          const std::size_t len = offset_[b + 1] - offset_[b];
+          RowSums out{};
+          for (int d = 0; d < D; ++d) {
+            out.f[d] = sum_f_[d].data() + offset_[b];
+            std::fill(out.f[d], out.f[d] + len, 0.0);
+          }
+          out.dr = sum_dr_.data() + offset_[b];
+          out.close = sum_close_.data() + offset_[b];
+          std::fill(out.dr, out.dr + len, 0.0f);
+          std::fill(out.close, out.close + len, 0.0f);
+          mu_max = std::max(mu_max, pair_rows<D>(sc.grid, cells, rows_, s, e, out, kc));
+          if (!walls_) continue;
+          const auto& xw = walls_->position();
+          const auto& wcells = sc.cells(*walls_);
+          const auto& wrho = walls_->density();
           for (std::size_t i = s; i < e; ++i) {
             const V xi = pk[i].x, vi = pk[i].v;
-            const double mi = pk[i].m, rhoi = pk[i].rho, pi = pk[i].p_rho2, ci = pk[i].sound;
-            const double voli = pk[i].vol;
-            sc.grid.gather_forward(
-                static_cast<Index>(i), xi, cells, [pk](Index j) -> const V& { return pk[j].x; },
-                support, nbr);
+            const double rhoi = pk[i].rho, pi = pk[i].p_rho2, ci = pk[i].sound;
             V a = V::Zero();
             double dr = 0;
-            std::uint32_t close = 0;
-            for (std::size_t k = 0; k < nbr.size; ++k) {
-              const Index j = nbr.j[k];
-              const PairRecord& q = pk[j];
-              const double r2 = nbr.r2[k];
-              const V dx = xi - q.x;
-              const std::uint32_t cl = r2 < close2;
-              const double F = kernel.F(std::sqrt(r2));  // grad_a W = F dx = -grad_b W
-              const V dv = vi - q.v;
-              const double vr = dv.dot(dx);
-              const double rhoj = q.rho;
-              double pij = pi + q.p_rho2;
-              if (vr < 0) {  // Monaghan artificial viscosity, approaching pairs
-                const double mu = h * vr / (r2 + eta2);
-                mu_max = std::max(mu_max, -mu);
-                pij -= alpha * 0.5 * (ci + q.sound) * mu / (0.5 * (rhoi + rhoj));
-              }
-              // Per unit mass of the partner: pressure (Eq. 2) and Morris laminar viscosity;
-              // a_i gets m_j w, a_j gets -m_i w (Newton's third law).
-              const V w = (-pij * F) * dx + (visc4 * F * r2 / ((rhoi + rhoj) * (r2 + eta2))) * dv;
-              double dri = q.m * vr * F, drj = mi * vr * F;  // Eq. 2, continuity
-              if (diffuse) {
-                double psi = rhoi - rhoj;  // psi_ba = -psi_ab
-                if (fourtakas) psi -= hydro * rho0_ * g.dot(dx);
-                const double t = diff * psi * F * r2 / (r2 + eta2);
-                dri += q.vol * t;
-                drj -= voli * t;
-              }
-              a += q.m * w;
-              dr += dri;
-              close |= cl;
-              Sum& sj = sum[j - s];
-              sj.a -= mi * w;
-              sj.dr += drj;
-              sj.close |= cl;
-            }
-            if (walls_) {
-              const auto& xw = walls_->position();
-              const auto& wcells = sc.cells(*walls_);
-              const auto& wrho = walls_->density();
-              sc.grid.for_each_neighbour(
-                  xi, wcells, xw, support, [&](Index wl, const V& dx, double r2) {
-                    const double F = kernel.F(std::sqrt(r2));
-                    const double vr = vi.dot(dx);  // wall velocity 0
-                    const double mw = wall_mass_[wl], rhow = wrho[wl];
-                    dr += mw * vr * F;
-                    double pij = std::max(pi, 0.0) + wall_p_rho2_[wl];  // no suction at walls
-                    if (vr < 0) {
-                      const double mu = h * vr / (r2 + eta2);
-                      mu_max = std::max(mu_max, -mu);
-                      pij -= alpha * 0.5 * (ci + c0_) * mu / (0.5 * (rhoi + rhow));
-                    }
-                    a -= (mw * pij * F) * dx;
-                    a += (mw * visc4 * F * r2 / ((rhoi + rhow) * (r2 + eta2))) * vi;
-                  });
-            }
-            sum[i - s].a += a;
-            sum[i - s].dr += dr;
-            sum[i - s].close |= close;
+            sc.grid.for_each_neighbour(
+                xi, wcells, xw, support, [&](Index wl, const V& dx, double r2) {
+                  const double F = kernel.F(std::sqrt(r2));
+                  const double vr = vi.dot(dx);  // wall velocity 0
+                  const double mw = wall_mass_[wl], rhow = wrho[wl];
+                  dr += mw * vr * F;
+                  double pij = std::max(pi, 0.0) + wall_p_rho2_[wl];  // no suction at walls
+                  if (vr < 0) {
+                    const double mu = h * vr / (r2 + eta2);
+                    mu_max = std::max(mu_max, -mu);
+                    pij -= alpha * 0.5 * (ci + c0_) * mu / (0.5 * (rhoi + rhow));
+                  }
+                  a -= (mw * pij * F) * dx;
+                  a += (mw * visc4 * F * r2 / ((rhoi + rhow) * (r2 + eta2))) * vi;
+                });
+            for (int d = 0; d < D; ++d)
+              out.f[d][i - s] += pk[i].m * a[d];
+            out.dr[i - s] += static_cast<float>(dr);
           }
         }
         return mu_max;
@@ -456,6 +460,14 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
       [](double a, double b) { return std::max(a, b); });
 
   // Pass 2: each particle's block sum plus the earlier blocks' overlaps, in block order.
+  auto sum_at = [&](std::size_t k) {
+    Sum t;
+    for (int d = 0; d < D; ++d)
+      t.a[d] = sum_f_[d][k];  // the force until divided by the mass below
+    t.dr = sum_dr_[k];
+    t.close = sum_close_[k] > 0.0f;
+    return t;
+  };
   const auto& sorted = cells.sorted;
   const Maxima mx = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, nb, 1), Maxima{},
@@ -466,20 +478,22 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
           while (first > 0 && reach_max_[first - 1] > s)
             --first;
           for (std::size_t i = s; i < e; ++i) {
-            Sum t = sums_[offset_[b] + (i - s)];
+            Sum t = sum_at(offset_[b] + (i - s));
             for (std::size_t o = first; o < b; ++o)
               if (reach_[o] > i) {
-                const Sum& u = sums_[offset_[o] + (i - block_start_[o])];
+                const Sum u = sum_at(offset_[o] + (i - block_start_[o]));
                 t.a += u.a;
                 t.dr += u.dr;
                 t.close |= u.close;
               }
             const std::size_t slot = sorted[i];
+            t.a /= pk[i].m;
             acc[slot] = t.a;
             drho[slot] = t.dr;
             local.c = std::max(local.c, pk[i].sound);
-            local.a = std::max(local.a, (t.a + g).norm());
-            local.v = std::max(local.v, pk[i].v.norm());
+            // Squared norms here, their roots once below (the same maxima, fewer roots).
+            local.a = std::max(local.a, (t.a + g).squaredNorm());
+            local.v = std::max(local.v, pk[i].v.squaredNorm());
             local.paired += t.close;
             if (!std::isfinite(t.dr) || !t.a.allFinite()) local.a = INFINITY;
           }
@@ -492,8 +506,8 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
       });
   c_max_ = mx.c;
   mu_max_ = mu_all;
-  a_max_ = mx.a;
-  mach_max_ = std::max(mach_max_, mx.v / c0_);
+  a_max_ = std::sqrt(mx.a);
+  mach_max_ = std::max(mach_max_, std::sqrt(mx.v) / c0_);
   const double paired = n ? static_cast<double>(mx.paired) / static_cast<double>(n) : 0.0;
   paired_max_ = std::max(paired_max_, paired);
   if (!std::isfinite(a_max_)) {

@@ -55,6 +55,7 @@
 #include "engine/kernels.hpp"
 #include "engine/module.hpp"
 #include "engine/particles.hpp"
+#include "modules/sph/pair_rows.hpp"
 
 namespace upm::sph {
 
@@ -130,7 +131,11 @@ class WcSph final : public Module<D> {
     double dr;
     std::uint32_t close;
   };
-  std::vector<Sum> sums_;
+  // The blocks' buffers, structure of arrays (pair_rows.hpp), each block's followed by kRowPad
+  // entries of padding: the fluid pairs' forces, the density rates, the close flags.
+  std::vector<double> sum_f_[D];
+  std::vector<float> sum_dr_, sum_close_;
+  RowPack<D> rows_;  // the vector pair loop's copy of pack_, float
   std::vector<std::size_t> block_start_;                 // nb + 1 ranks
   std::vector<std::size_t> reach_, offset_, reach_max_;  // per block
   double buffer_max_ = 0;  // the largest total of the blocks' buffers over the run, per particle
