@@ -51,20 +51,33 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
   const VF fc = hn::Set(df, ak * inv_h_s * inv_h_s);
   const VF fc_out = hn::Set(df, -0.75f * ak * inv_h_s * inv_h_s);
   const auto lane = hn::Iota(di, 0);
+  const float* HWY_RESTRICT xl_p[D];
+  const float* HWY_RESTRICT cell_p[D];
+  const float* HWY_RESTRICT v_p[D];
+  for (int d = 0; d < D; ++d) {
+    xl_p[d] = pk.xl[d].data();
+    cell_p[d] = pk.cell[d].data();
+    v_p[d] = pk.v[d].data();
+  }
+  const float* HWY_RESTRICT drho_p = pk.drho.data();
+  const float* HWY_RESTRICT p_p = pk.p_rho2.data();
+  const float* HWY_RESTRICT c_p = pk.sound.data();
+  const float* HWY_RESTRICT m_p = pk.m.data();
+  const float* HWY_RESTRICT vol_p = pk.vol.data();
   VF mu_max = zero;
   typename NeighbourGrid<D>::Ranges rows;
   int nr = 0;
   std::uint32_t prev_cell = ~0u;
   std::size_t cell_start = 0;
   for (std::size_t i = s; i < e; ++i) {
-    VF xi[D], ci[D], vi[D];
+    VF xi[D], vi[D];
     VD fi_lo[D], fi_hi[D];  // the force on i, double
     for (int d = 0; d < D; ++d) {
       xi[d] = hn::Set(df, pk.xl[d][i]);
-      ci[d] = hn::Set(df, pk.cell[d][i]);
       vi[d] = hn::Set(df, pk.v[d][i]);
       fi_lo[d] = fi_hi[d] = hn::Zero(dd);
     }
+    const VF ci0 = hn::Set(df, pk.cell[0][i]);
     const VF drho_i = hn::Set(df, pk.drho[i]), p_i = hn::Set(df, pk.p_rho2[i]),
              c_i = hn::Set(df, pk.sound[i]), m_i = hn::Set(df, pk.m[i]),
              vol_i = hn::Set(df, pk.vol[i]);
@@ -86,16 +99,22 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
       const std::size_t lo = r == 0 ? cell_start : first;
       if (first >= last) continue;
       const auto before_v = hn::Set(di, static_cast<std::int32_t>(first) - 1);
+      // A range is one row of cells along x: beyond x, its particles share their cell, so that
+      // part of the cells' offset is one number per range.
+      VF off[D];
+      for (int d = 1; d < D; ++d)
+        off[d] = hn::Set(df, (pk.cell[d][i] - cell_p[d][first]) * static_cast<float>(k.cell_size));
       const auto last_v = hn::Set(di, static_cast<std::int32_t>(last));
       for (std::size_t j0 = lo; j0 < last; j0 += N) {
         const auto idx = lane + hn::Set(di, static_cast<std::int32_t>(j0));
         const auto in_range = hn::RebindMask(df, hn::And(idx > before_v, idx < last_v));
         VF dx[D], dv[D];
         VF r2 = zero, vr = zero;
+        dx[0] = (xi[0] - hn::LoadU(df, xl_p[0] + j0)) + (ci0 - hn::LoadU(df, cell_p[0] + j0)) * L;
+        for (int d = 1; d < D; ++d)
+          dx[d] = (xi[d] - hn::LoadU(df, xl_p[d] + j0)) + off[d];
         for (int d = 0; d < D; ++d) {
-          dx[d] = (xi[d] - hn::LoadU(df, pk.xl[d].data() + j0)) +
-                  (ci[d] - hn::LoadU(df, pk.cell[d].data() + j0)) * L;
-          dv[d] = vi[d] - hn::LoadU(df, pk.v[d].data() + j0);
+          dv[d] = vi[d] - hn::LoadU(df, v_p[d] + j0);
           r2 = r2 + dx[d] * dx[d];
           vr = vr + dv[d] * dx[d];
         }
@@ -111,7 +130,7 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
                              fc_out * t * t / q);
         }
         F = hn::IfThenElseZero(active, F);  // zero beyond the support: every term below is zero
-        const VF drho_j = hn::LoadU(df, pk.drho.data() + j0);
+        const VF drho_j = hn::LoadU(df, drho_p + j0);
         const VF rsum = (two_rho0 + drho_i) + drho_j;  // rho_i + rho_j
         // One division: 1 / ((r^2 + eta^2)(rho_i + rho_j)) gives both reciprocals.
         const VF re = r2 + eta2;
@@ -120,8 +139,8 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
         // Monaghan artificial viscosity, approaching pairs.
         const VF mu = h * vr * inv_re;
         const auto approaching = hn::And(active, vr < zero);
-        const VF pij0 = p_i + hn::LoadU(df, pk.p_rho2.data() + j0);
-        const VF csum = c_i + hn::LoadU(df, pk.sound.data() + j0);
+        const VF pij0 = p_i + hn::LoadU(df, p_p + j0);
+        const VF csum = c_i + hn::LoadU(df, c_p + j0);
         const VF pij = hn::IfThenElse(approaching, pij0 - alpha * csum * mu * inv_rs, pij0);
         mu_max = hn::Max(mu_max, hn::IfThenElseZero(approaching, hn::Neg(mu)));
         // Pressure (Eq. 2) and Morris laminar viscosity, w per unit mass of the partner; the
@@ -129,7 +148,7 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
         // both times, so the pairs conserve momentum to double round-off.
         const VF cp = hn::Neg(pij * F);
         const VF cv = visc4 * F * r2 * inv;
-        const VF m_j = hn::LoadU(df, pk.m.data() + j0);
+        const VF m_j = hn::LoadU(df, m_p + j0);
         const VF mm = m_i * m_j;
         const std::size_t o = j0 - s;
         for (int d = 0; d < D; ++d) {
@@ -150,11 +169,14 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
         const VF psi = (drho_i - drho_j) - hyd_g * dx[D - 1];
         const VF t = diff * psi * F * r2 * inv_re;
         const VF vrF = vr * F;
-        dr_i = dr_i + (m_j * vrF + hn::LoadU(df, pk.vol.data() + j0) * t);
+        dr_i = dr_i + (m_j * vrF + hn::LoadU(df, vol_p + j0) * t);
         hn::StoreU(hn::LoadU(df, out.dr + o) + (m_i * vrF - vol_i * t), df, out.dr + o);
-        const VF cl = hn::IfThenElseZero(hn::And(active, r2 < close2), one);
-        close_i = hn::Max(close_i, cl);
-        hn::StoreU(hn::Max(hn::LoadU(df, out.close + o), cl), df, out.close + o);
+        const auto close = hn::And(active, r2 < close2);
+        if (!hn::AllFalse(df, close)) {  // rare: the pairing diagnostic
+          const VF cl = hn::IfThenElseZero(close, one);
+          close_i = hn::Max(close_i, cl);
+          hn::StoreU(hn::Max(hn::LoadU(df, out.close + o), cl), df, out.close + o);
+        }
       }
     }
     const std::size_t o = i - s;
