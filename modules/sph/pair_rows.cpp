@@ -19,7 +19,6 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
                             std::size_t s, std::size_t e, const RowSums& out,
                             const RowConstants& k) {
   const hn::ScalableTag<float> df;
-  const hn::RebindToSigned<decltype(df)> di;
 #if HWY_TARGET == HWY_SCALAR
   const hn::Rebind<double, decltype(df)> dd;  // one lane: the "upper half" is zero
 #else
@@ -50,7 +49,6 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
   const VF fw = hn::Set(df, -5.0f * ak * inv_h_s * inv_h_s);
   const VF fc = hn::Set(df, ak * inv_h_s * inv_h_s);
   const VF fc_out = hn::Set(df, -0.75f * ak * inv_h_s * inv_h_s);
-  const auto lane = hn::Iota(di, 0);
   const float* HWY_RESTRICT xl_p[D];
   const float* HWY_RESTRICT cell_p[D];
   const float* HWY_RESTRICT v_p[D];
@@ -68,7 +66,6 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
   typename NeighbourGrid<D>::Ranges rows;
   int nr = 0;
   std::uint32_t prev_cell = ~0u;
-  std::size_t cell_start = 0;
   for (std::size_t i = s; i < e; ++i) {
     VF xi[D], vi[D];
     VD fi_lo[D], fi_hi[D];  // the force on i, double
@@ -86,28 +83,20 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
     const std::uint32_t cell = cells.cell[cells.sorted[i]];
     if (cell != prev_cell) {
       nr = grid.forward_rows(static_cast<Index>(i), cells, rows);
-      cell_start = cells.cell_start[cell];
       prev_cell = cell;
     }
     rows[0].first = static_cast<Index>(i + 1);
     for (int r = 0; r < nr; ++r) {
-      // The own row is taken from the start of i's cell (the lanes before i + 1 masked), so that
-      // successive particles of a cell load and store their neighbours' sums at the same
-      // addresses, which the CPU forwards from store to load.
       const std::size_t first = static_cast<std::size_t>(rows[r].first);
       const std::size_t last = static_cast<std::size_t>(rows[r].second);
-      const std::size_t lo = r == 0 ? cell_start : first;
       if (first >= last) continue;
-      const auto before_v = hn::Set(di, static_cast<std::int32_t>(first) - 1);
       // A range is one row of cells along x: beyond x, its particles share their cell, so that
       // part of the cells' offset is one number per range.
       VF off[D];
       for (int d = 1; d < D; ++d)
         off[d] = hn::Set(df, (pk.cell[d][i] - cell_p[d][first]) * static_cast<float>(k.cell_size));
-      const auto last_v = hn::Set(di, static_cast<std::int32_t>(last));
-      for (std::size_t j0 = lo; j0 < last; j0 += N) {
-        const auto idx = lane + hn::Set(di, static_cast<std::int32_t>(j0));
-        const auto in_range = hn::RebindMask(df, hn::And(idx > before_v, idx < last_v));
+      for (std::size_t j0 = first; j0 < last; j0 += N) {
+        const auto in_range = hn::FirstN(df, last - j0);
         VF dx[D], dv[D];
         VF r2 = zero, vr = zero;
         dx[0] = (xi[0] - hn::LoadU(df, xl_p[0] + j0)) + (ci0 - hn::LoadU(df, cell_p[0] + j0)) * L;
