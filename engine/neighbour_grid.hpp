@@ -225,6 +225,22 @@ class NeighbourGrid {
     return b.cell_start[linear(c) + 1];
   }
 
+  // The largest forward_end() over the cells [first, last], walking their coordinates (no
+  // division per cell).
+  Index forward_reach(std::size_t first, std::size_t last, const Binned& b) const {
+    std::array<int, D> c = unlinear(first);
+    Index reach = 0;
+    for (std::size_t k = first; k <= last; ++k) {
+      std::array<int, D> up;
+      for (int d = 0; d < D; ++d)
+        up[d] = std::min(c[d] + 1, n_[d] - 1);
+      reach = std::max(reach, b.cell_start[linear(up) + 1]);
+      for (int d = 0; d < D && ++c[d] == n_[d]; ++d)
+        c[d] = 0;
+    }
+    return reach;
+  }
+
   std::array<int, D> unlinear(std::size_t k) const {
     std::array<int, D> c;
     for (int d = 0; d < D; ++d) {

@@ -374,10 +374,9 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 16), [&](const auto& r) {
     for (std::size_t b = r.begin(); b != r.end(); ++b) {
       const std::size_t s = block_start_[b], e = block_start_[b + 1];
-      std::size_t reach = e;
-      for (std::size_t c = cells.cell[cells.sorted[s]]; c <= cells.cell[cells.sorted[e - 1]]; ++c)
-        reach = std::max<std::size_t>(reach, sc.grid.forward_end(c, cells));
-      reach_[b] = reach;
+      reach_[b] = std::max<std::size_t>(
+          e, sc.grid.forward_reach(cells.cell[cells.sorted[s]], cells.cell[cells.sorted[e - 1]],
+                                   cells));
     }
   });
   offset_[0] = 0;
@@ -410,6 +409,10 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   for (int d = 0; d < D; ++d)
     kc.g[d] = g[d];
   kc.wendland = kernel_ == KernelKind::WendlandC2;
+  if (walls_) {  // the cells with wall particles in their neighbourhood
+    near_wall_.assign(sc.grid.cell_count(), 0);
+    sc.grid.mark_neighbourhoods(sc.cells(*walls_), near_wall_);
+  }
   const double mu_all = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, nb, 1), 0.0,
       [&](const tbb::blocked_range<std::size_t>& r, double mu_max) {
@@ -431,6 +434,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
           const auto& wcells = sc.cells(*walls_);
           const auto& wrho = walls_->density();
           for (std::size_t i = s; i < e; ++i) {
+            if (!near_wall_[cells.cell[cells.sorted[i]]]) continue;  // no wall pair
             const V xi = pk[i].x, vi = pk[i].v;
             const double rhoi = pk[i].rho, pi = pk[i].p_rho2, ci = pk[i].sound;
             V a = V::Zero();
@@ -487,7 +491,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
                 t.close |= u.close;
               }
             const std::size_t slot = sorted[i];
-            t.a /= pk[i].m;
+            t.a *= 1.0 / pk[i].m;
             acc[slot] = t.a;
             drho[slot] = t.dr;
             local.c = std::max(local.c, pk[i].sound);

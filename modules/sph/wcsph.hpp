@@ -136,6 +136,7 @@ class WcSph final : public Module<D> {
   std::vector<double> sum_f_[D];
   std::vector<float> sum_dr_, sum_close_;
   RowPack<D> rows_;  // the vector pair loop's copy of pack_, float
+  std::vector<std::uint8_t> near_wall_;  // per cell: 1 where a wall particle is in reach
   std::vector<std::size_t> block_start_;                 // nb + 1 ranks
   std::vector<std::size_t> reach_, offset_, reach_max_;  // per block
   double buffer_max_ = 0;  // the largest total of the blocks' buffers over the run, per particle
