@@ -219,7 +219,6 @@ std::vector<std::string> WcSph<D>::writes() const {
 template <int D>
 void WcSph<D>::prepass(Scene<D>& sc) {
   const std::size_t n = fluid_->size();
-  pack_.resize(n);
   auto& rho = fluid_->density();
   const auto& m = fluid_->mass();
   const auto& x = fluid_->position();
@@ -230,12 +229,14 @@ void WcSph<D>::prepass(Scene<D>& sc) {
   // the bulk then builds pressure at once instead of first re-compressing from a splash's
   // expanded state (which lets droplets sink into walls).
   const double floor = clip_negative_ ? rho0_ : rho0_ * (1.0 - density_limit_);
-  const double cexp = 0.5 * (gamma_ - 1.0);
   const auto& sorted = sc.cells(*fluid_).sorted;
   rows_.resize(n);
   const V lo = sc.grid.lower();
   const double cell_size = sc.grid.cell_size();
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
+  // The largest speed of sound and flow speed (squared), for the time step and the Mach number.
+  const std::pair<double, double> cv = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 2048), std::pair<double, double>{0.0, 0.0},
+      [&](const auto& r, std::pair<double, double> mx) {
     for (std::size_t k = r.begin(); k != r.end(); ++k) {
       const std::size_t i = sorted[k];
       // Expansion (splashes, flow leaving a convex corner) is floored; compression beyond the
@@ -245,29 +246,31 @@ void WcSph<D>::prepass(Scene<D>& sc) {
       if (!(ratio - 1.0 <= density_limit_)) bad.store(true, std::memory_order_relaxed);
       p[i] = B_ * (tait_power(ratio, gamma_) - 1.0);  // Eq. 3
       if (clip_negative_) p[i] = std::max(p[i], 0.0);
-      // The record the pair loop reads, at the particle's rank (positions and velocities are
-      // final here: the pre-pass runs after the neighbour rebuild and its reorder).
-      pack_[k] = {x[i],
-                  v[i],
-                  m[i],
-                  rho[i],
-                  p[i] / (rho[i] * rho[i]),
-                  gamma_ == 7.0 ? c0_ * ratio * ratio * ratio : c0_ * std::pow(ratio, cexp),
-                  m[i] / rho[i]};
-      // The vector pair loop's copy (pair_rows.hpp): float, positions relative to the cell.
-      const std::array<int, D> c = sc.grid.coords(x[i]);  // as binned: x is unchanged since
+      const double c_i = sound_speed(ratio);
+      mx.first = std::max(mx.first, c_i);
+      mx.second = std::max(mx.second, v[i].squaredNorm());
+      // What the vector pair loop reads (pair_rows.hpp), at the particle's rank: float,
+      // positions relative to the particle's cell. Positions and velocities are final here:
+      // the pre-pass runs after the neighbour rebuild, so x is in the cell it was binned in.
+      const std::array<int, D> c = sc.grid.coords(x[i]);
       for (int d = 0; d < D; ++d) {
         rows_.xl[d][k] = static_cast<float>(x[i][d] - (lo[d] + c[d] * cell_size));
         rows_.cell[d][k] = static_cast<float>(c[d]);
         rows_.v[d][k] = static_cast<float>(v[i][d]);
       }
       rows_.drho[k] = static_cast<float>(rho[i] - rho0_);
-      rows_.p_rho2[k] = static_cast<float>(pack_[k].p_rho2);
-      rows_.sound[k] = static_cast<float>(pack_[k].sound);
+      rows_.p_rho2[k] = static_cast<float>(p[i] / (rho[i] * rho[i]));
+      rows_.sound[k] = static_cast<float>(c_i);
       rows_.m[k] = static_cast<float>(m[i]);
-      rows_.vol[k] = static_cast<float>(pack_[k].vol);
+      rows_.vol[k] = static_cast<float>(m[i] / rho[i]);
     }
-  });
+    return mx;
+      },
+      [](std::pair<double, double> a, const std::pair<double, double>& b) {
+        return std::pair<double, double>{std::max(a.first, b.first), std::max(a.second, b.second)};
+      });
+  c_max_ = cv.first;
+  mach_max_ = std::max(mach_max_, std::sqrt(cv.second) / c0_);
   if (bad) {
     std::size_t worst = 0;
     for (std::size_t i = 0; i < n; ++i)
@@ -335,6 +338,11 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   auto& acc = *acc_;
   auto& drho = *drho_;
   const double support = kernel.support();
+  const auto& xf = fluid_->position();
+  const auto& vf = fluid_->velocity();
+  const auto& rho = fluid_->density();
+  const auto& mass = fluid_->mass();
+  const auto& p = *pressure_;
   const double eta2 = 0.01 * h_ * h_;
   const double visc4 = 4.0 * nu_;
   const double diff = 2.0 * delta_ * h_ * c0_;
@@ -345,7 +353,6 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   const double close2 = 0.25 * dx_ * dx_;
   const double alpha = alpha_;
   const V g = g_;
-  const PairRecord* pk = pack_.data();
 
   // Blocks of ranks, fixed by the particles' cells alone (so the blocks, and with them every sum,
   // do not depend on the thread count). A block's buffer covers its ranks and those its half
@@ -435,8 +442,10 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
           const auto& wrho = walls_->density();
           for (std::size_t i = s; i < e; ++i) {
             if (!near_wall_[cells.cell[cells.sorted[i]]]) continue;  // no wall pair
-            const V xi = pk[i].x, vi = pk[i].v;
-            const double rhoi = pk[i].rho, pi = pk[i].p_rho2, ci = pk[i].sound;
+            const std::size_t slot = cells.sorted[i];
+            const V xi = xf[slot], vi = vf[slot];
+            const double rhoi = rho[slot], pi = p[slot] / (rhoi * rhoi);
+            const double ci = sound_speed(rhoi / rho0_);
             V a = V::Zero();
             double dr = 0;
             sc.grid.for_each_neighbour(
@@ -455,7 +464,7 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
                   a += (mw * visc4 * F * r2 / ((rhoi + rhow) * (r2 + eta2))) * vi;
                 });
             for (int d = 0; d < D; ++d)
-              out.f[d][i - s] += pk[i].m * a[d];
+              out.f[d][i - s] += mass[slot] * a[d];
             out.dr[i - s] += static_cast<float>(dr);
           }
         }
@@ -491,13 +500,11 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
                 t.close |= u.close;
               }
             const std::size_t slot = sorted[i];
-            t.a *= 1.0 / pk[i].m;
+            t.a *= 1.0 / mass[slot];
             acc[slot] = t.a;
             drho[slot] = t.dr;
-            local.c = std::max(local.c, pk[i].sound);
             // Squared norms here, their roots once below (the same maxima, fewer roots).
             local.a = std::max(local.a, (t.a + g).squaredNorm());
-            local.v = std::max(local.v, pk[i].v.squaredNorm());
             local.paired += t.close;
             if (!std::isfinite(t.dr) || !t.a.allFinite()) local.a = INFINITY;
           }
@@ -508,10 +515,8 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
         a.join(b);
         return a;
       });
-  c_max_ = mx.c;
   mu_max_ = mu_all;
   a_max_ = std::sqrt(mx.a);
-  mach_max_ = std::max(mach_max_, std::sqrt(mx.v) / c0_);
   const double paired = n ? static_cast<double>(mx.paired) / static_cast<double>(n) : 0.0;
   paired_max_ = std::max(paired_max_, paired);
   if (!std::isfinite(a_max_)) {

@@ -88,6 +88,10 @@ class WcSph final : public Module<D> {
  private:
   // The Tait equation of state inverted: the density at pressure p, rho0 (1 + p / B)^(1/gamma).
   double density_at(double p) const { return rho0_ * std::pow(1.0 + p / B_, 1.0 / gamma_); }
+  // The Tait fluid's speed of sound at rho = ratio rho0: c0 ratio^((gamma - 1) / 2).
+  double sound_speed(double ratio) const {
+    return gamma_ == 7.0 ? c0_ * ratio * ratio * ratio : c0_ * std::pow(ratio, 0.5 * (gamma_ - 1.0));
+  }
   template <class Kernel>
   void interact(Scene<D>& sc, const Kernel& kernel);
   template <class Kernel>
@@ -113,14 +117,6 @@ class WcSph final : public Module<D> {
   std::vector<double>* wall_pressure_ = nullptr;
   // Per-step scratch (slot order of the current step).
   std::vector<double> wall_p_rho2_, wall_mass_;
-  // What the pair loop reads of a fluid particle, one record per particle (72 bytes in 2D, 88 in
-  // 3D) behind one base register instead of seven arrays; written by the pre-pass in rank order
-  // (the neighbour grid's (cell, id) order), so neighbours are near in memory between reorders.
-  struct PairRecord {
-    V x, v;
-    double m, rho, p_rho2, sound, vol;
-  };
-  std::vector<PairRecord> pack_;
   // The pair loop takes each pair once and adds its reaction to the other particle. The ranks are
   // cut into blocks of fixed length (not by thread), each summing into its own buffer over its
   // ranks and the ranks after them that its half stencils reach; each particle's sum is then its
@@ -135,7 +131,9 @@ class WcSph final : public Module<D> {
   // entries of padding: the fluid pairs' forces, the density rates, the close flags.
   std::vector<double> sum_f_[D];
   std::vector<float> sum_dr_, sum_close_;
-  RowPack<D> rows_;  // the vector pair loop's copy of pack_, float
+  // What the vector pair loop reads of each fluid particle, float, in rank order (the neighbour
+  // grid's (cell, id) order), so a cell's neighbours are contiguous; written by the pre-pass.
+  RowPack<D> rows_;
   std::vector<std::uint8_t> near_wall_;  // per cell: 1 where a wall particle is in reach
   std::vector<std::size_t> block_start_;                 // nb + 1 ranks
   std::vector<std::size_t> reach_, offset_, reach_max_;  // per block
