@@ -116,6 +116,18 @@ void check_forward_pairs(double cell_factor) {
   ASSERT_EQ(found, expected);  // each pair once: no duplicates, none missing
   EXPECT_GT(found.size(), n);
   EXPECT_GE(most, 100u);  // the clump was exercised
+  // forward_reach() over a range of cells is the largest forward_end() in it (ranges across rows
+  // and planes, and up to the last cell, where the stencil is clipped).
+  const std::size_t cells = grid.cell_count();
+  std::uniform_int_distribution<std::size_t> pick(0, cells - 1);
+  for (int t = 0; t < 200; ++t) {
+    std::size_t a = pick(rng), c = t < 10 ? cells - 1 : pick(rng);
+    if (a > c) std::swap(a, c);
+    Index expect = 0;
+    for (std::size_t q = a; q <= c; ++q)
+      expect = std::max(expect, grid.forward_end(q, b));
+    ASSERT_EQ(grid.forward_reach(a, c, b), expect) << a << " .. " << c;
+  }
 }
 
 TEST(Neighbours, HalfStencilFindsEachPairOnce2D) {

@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 #include <oneapi/tbb/global_control.h>
 
+#include <random>
+
 #include "dam_break.hpp"
 #include "engine/geometry.hpp"
 #include "engine/kernels.hpp"
+#include "modules/sph/wcsph.hpp"
 
 namespace upm::test {
 namespace {
@@ -233,6 +236,102 @@ TEST(Momentum, CollidingBlocks3DConserveItOnAnyThreadCount) {
     for (const auto& [id, x] : one)
       ASSERT_EQ(x, other.at(id)) << "particle " << id << ", " << threads << " threads";
   }
+}
+
+// The vector pair loop (float pair terms, modules/sph/pair_rows.hpp) against the equations of
+// wcsph.hpp summed over all pairs in double: a jittered block of water with random velocities and
+// compressions, walls absent, gravity on (Fourtakas' hydrostatic term), both kernels, 2D and 3D.
+// Each particle's acceleration and density rate must agree to 1e-5 of the sum of the magnitudes
+// of its pair terms: float rounds each term to about 1e-7 over some twenty operations, so a
+// correct loop stays near 1e-6; a wrong or missing term, a pair counted twice or lost, a sign or
+// a reaction scattered to the wrong particle is of the order of one term (1e-2 and more).
+template <int D>
+void check_pairs_against_brute_force(const std::string& kernel) {
+  Json doc = load_shipped("ballistic.json");
+  apply_override(doc, "/dimension=" + std::to_string(D));
+  apply_override(doc, D == 2 ? "/gravity=[0,-9.81]" : "/gravity=[0,0,-9.81]");
+  apply_override(doc, "/spacing=0.01");
+  apply_override(doc, "/kernel=\"" + kernel + "\"");
+  apply_override(doc, D == 2 ? "/domain={\"min\":[-1,-1],\"max\":[1,1]}"
+                             : "/domain={\"min\":[-1,-1,-1],\"max\":[1,1,1]}");
+  apply_override(doc, D == 2 ? "/sets/fluid/blocks=[{\"min\":[0,0],\"max\":[0.3,0.2]}]"
+                             : "/sets/fluid/blocks=[{\"min\":[0,0,0],\"max\":[0.12,0.1,0.08]}]");
+  apply_override(doc, "/modules={\"sph\":{\"wcsph\":{\"c0\":20,\"max_paired_fraction\":1}}}");
+  const Registry& reg = modules::registry();
+  auto sc = build_scene<D>(resolve_config(doc, reg), reg);
+  auto& f = *sc->find("fluid");
+  std::mt19937 rng(12345);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double dx = 0.01;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    for (int d = 0; d < D; ++d) {
+      f.position()[i][d] += 0.25 * dx * u(rng);
+      f.velocity()[i][d] = 0.5 * u(rng);
+    }
+    f.density()[i] = 1000.0 * (1.0 + 0.01 * (1.0 + u(rng)));  // 0-2 % compressed
+  }
+  sc->rebuild_neighbours();
+  Module<D>* sph = nullptr;
+  for (auto& m : sc->modules)
+    if (m->key() == "sph/wcsph") sph = m.get();
+  ASSERT_NE(sph, nullptr);
+  sph->prepass(*sc);
+  sph->compute(*sc);
+  const auto& acc = f.template get<Vec<D>>("sph_acceleration");
+  const auto& drho = f.template get<double>("drho");
+  const auto& p = f.template get<double>("pressure");
+  const auto& x = f.position();
+  const auto& v = f.velocity();
+  const auto& rho = f.density();
+  const auto& m = f.mass();
+  // The defaults of sph/wcsph (docs/config.md) and the scene's h.
+  const double h = 1.3 * dx, eta2 = 0.01 * h * h, alpha = 0.01, nu = 1e-6, delta = 0.1;
+  const double c0 = static_cast<sph::WcSph<D>*>(sph)->c0(), rho0 = 1000.0;
+  Vec<D> g = Vec<D>::Zero();
+  g[D - 1] = -9.81;
+  double worst_a = 0, worst_dr = 0;
+  with_kernel<D>(kernel_kind(sc->config), h, [&](const auto& k) {
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      Vec<D> a = Vec<D>::Zero();
+      double dr = 0, scale_a = 0, scale_dr = 0;
+      for (std::size_t j = 0; j < f.size(); ++j) {
+        const Vec<D> xij = x[i] - x[j];
+        const double r2 = xij.squaredNorm();
+        if (j == i || r2 >= 4 * h * h) continue;
+        const double F = k.F(std::sqrt(r2));
+        const Vec<D> vij = v[i] - v[j];
+        const double vr = vij.dot(xij);
+        double pij = p[i] / (rho[i] * rho[i]) + p[j] / (rho[j] * rho[j]);
+        if (vr < 0) {
+          const double ci = c0 * std::pow(rho[i] / rho0, 3), cj = c0 * std::pow(rho[j] / rho0, 3);
+          const double mu = h * vr / (r2 + eta2);
+          pij -= alpha * 0.5 * (ci + cj) * mu / (0.5 * (rho[i] + rho[j]));
+        }
+        const Vec<D> w = -pij * F * xij + 4 * nu * F * r2 / ((rho[i] + rho[j]) * (r2 + eta2)) * vij;
+        a += m[j] * w;
+        scale_a += m[j] * (pij * F * xij).norm() + m[j] * w.norm();
+        const double psi = (rho[i] - rho[j]) - rho0 * g.dot(xij) / (c0 * c0);
+        const double t = 2 * delta * h * c0 * psi * F * r2 / (r2 + eta2);
+        dr += m[j] * vr * F + m[j] / rho[j] * t;
+        scale_dr += std::abs(m[j] * vr * F) + std::abs(m[j] / rho[j] * t);
+      }
+      if (scale_a > 0) worst_a = std::max(worst_a, (acc[i] - a).norm() / scale_a);
+      if (scale_dr > 0) worst_dr = std::max(worst_dr, std::abs(drho[i] - dr) / scale_dr);
+    }
+  });
+  std::cout << D << "D " << kernel << ", " << f.size() << " particles: largest error "
+            << worst_a << " (acceleration), " << worst_dr << " (density rate) of the terms' sum\n";
+  EXPECT_LT(worst_a, 1e-5);
+  EXPECT_LT(worst_dr, 1e-5);
+}
+
+TEST(SphPairLoop, MatchesDoubleBruteForce2D) {
+  check_pairs_against_brute_force<2>("wendland_c2");
+  check_pairs_against_brute_force<2>("cubic_spline");
+}
+TEST(SphPairLoop, MatchesDoubleBruteForce3D) {
+  check_pairs_against_brute_force<3>("wendland_c2");
+  check_pairs_against_brute_force<3>("cubic_spline");
 }
 
 TEST(DamBreak, Small3DRunsStable) {
