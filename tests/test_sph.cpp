@@ -319,8 +319,8 @@ void check_pairs_against_brute_force(const std::string& kernel) {
       if (scale_dr > 0) worst_dr = std::max(worst_dr, std::abs(drho[i] - dr) / scale_dr);
     }
   });
-  std::cout << D << "D " << kernel << ", " << f.size() << " particles: largest error "
-            << worst_a << " (acceleration), " << worst_dr << " (density rate) of the terms' sum\n";
+  std::cout << D << "D " << kernel << ", " << f.size() << " particles: largest error " << worst_a
+            << " (acceleration), " << worst_dr << " (density rate) of the terms' sum\n";
   EXPECT_LT(worst_a, 1e-5);
   EXPECT_LT(worst_dr, 1e-5);
 }

@@ -23,6 +23,7 @@
 #include "engine/errors.hpp"
 #include "engine/simulation.hpp"
 #include "modules/registry.hpp"
+#include "modules/sph/pair_rows.hpp"
 
 using namespace upm;
 
@@ -122,7 +123,16 @@ int main(int argc, char** argv) {
   app.add_flag("--sequential", sequential,
                "also run each thread count with the physics nodes one after another");
   app.add_option("--csv", csv, "write the rows to this CSV file");
+  std::string simd;
+  app.add_option("--simd", simd,
+                 "run the SPH pair loop on this instruction set or below (AVX3 = AVX-512, AVX2, "
+                 "SSE4, ...; default: the best this CPU has)");
   CLI11_PARSE(app, argc, argv);
+  if (!simd.empty() && !sph::limit_vector_target(simd)) {
+    std::cerr << "error: --simd " << simd
+              << ": not among this CPU's and build's instruction sets\n";
+    return 2;
+  }
   if (threads.empty())
     for (int t = 1; t <= tbb::info::default_concurrency(); ++t)
       threads.push_back(t);
@@ -155,7 +165,7 @@ int main(int argc, char** argv) {
       }
     }
     std::cout << "upm-bench: " << config << ", spacing " << resolved["spacing"] << " m, " << steps
-              << " steps\n";
+              << " steps, SPH pair loop on " << sph::vector_target() << "\n";
     return resolved["dimension"] == 3
                ? bench<3>(resolved, threads, steps, set_name, sequential, csv)
                : bench<2>(resolved, threads, steps, set_name, sequential, csv);

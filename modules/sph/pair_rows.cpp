@@ -8,6 +8,9 @@
 
 #include "modules/sph/pair_rows.hpp"
 
+#include <cctype>
+#include <cstdint>
+
 HWY_BEFORE_NAMESPACE();
 namespace upm::sph {
 namespace HWY_NAMESPACE {
@@ -191,6 +194,10 @@ double PairRows3(const NeighbourGrid<3>& grid, const NeighbourGrid<3>::Binned& c
                     : rows_body<3, false>(grid, cells, pk, s, e, out, k);
 }
 
+std::int64_t ThisTarget() {
+  return HWY_TARGET;
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace upm::sph
 HWY_AFTER_NAMESPACE();
@@ -200,6 +207,25 @@ namespace upm::sph {
 
 HWY_EXPORT(PairRows2);
 HWY_EXPORT(PairRows3);
+HWY_EXPORT(ThisTarget);
+
+const char* vector_target() {
+  return hwy::TargetName(HWY_DYNAMIC_DISPATCH(ThisTarget)());
+}
+
+bool limit_vector_target(const std::string& name) {
+  auto upper = [](std::string t) {
+    for (char& c : t)
+      c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    return t;
+  };
+  for (const std::int64_t t : hwy::SupportedAndGeneratedTargets())
+    if (upper(hwy::TargetName(t)) == upper(name)) {
+      hwy::DisableTargets(t - 1);  // the better targets have the lower bits
+      return true;
+    }
+  return false;
+}
 
 template <>
 double pair_rows<2>(const NeighbourGrid<2>& grid, const NeighbourGrid<2>::Binned& cells,

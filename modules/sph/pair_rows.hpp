@@ -20,6 +20,7 @@
 #pragma once
 
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include "engine/neighbour_grid.hpp"
@@ -64,5 +65,13 @@ template <int D>
 double pair_rows(const NeighbourGrid<D>& grid, const typename NeighbourGrid<D>::Binned& cells,
                  const RowPack<D>& pk, std::size_t s, std::size_t e, const RowSums& out,
                  const RowConstants& k);
+
+// The instruction set the vector pair loop runs on, Highway's name ("AVX3" is AVX-512, then
+// "AVX2", "SSE4", ...): the best this CPU has among those it was built for.
+const char* vector_target();
+
+// Limits the vector pair loop to the instruction set `name` (a vector_target() name, any case)
+// and those below it, for benchmarks; false if this CPU or build has no such target.
+bool limit_vector_target(const std::string& name);
 
 }  // namespace upm::sph

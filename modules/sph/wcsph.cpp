@@ -237,34 +237,34 @@ void WcSph<D>::prepass(Scene<D>& sc) {
   const std::pair<double, double> cv = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, n, 2048), std::pair<double, double>{0.0, 0.0},
       [&](const auto& r, std::pair<double, double> mx) {
-    for (std::size_t k = r.begin(); k != r.end(); ++k) {
-      const std::size_t i = sorted[k];
-      // Expansion (splashes, flow leaving a convex corner) is floored; compression beyond the
-      // limit, or a non-finite density, is an instability and stops the run.
-      if (rho[i] < floor) rho[i] = floor;
-      const double ratio = rho[i] / rho0_;
-      if (!(ratio - 1.0 <= density_limit_)) bad.store(true, std::memory_order_relaxed);
-      p[i] = B_ * (tait_power(ratio, gamma_) - 1.0);  // Eq. 3
-      if (clip_negative_) p[i] = std::max(p[i], 0.0);
-      const double c_i = sound_speed(ratio);
-      mx.first = std::max(mx.first, c_i);
-      mx.second = std::max(mx.second, v[i].squaredNorm());
-      // What the vector pair loop reads (pair_rows.hpp), at the particle's rank: float,
-      // positions relative to the particle's cell. Positions and velocities are final here:
-      // the pre-pass runs after the neighbour rebuild, so x is in the cell it was binned in.
-      const std::array<int, D> c = sc.grid.coords(x[i]);
-      for (int d = 0; d < D; ++d) {
-        rows_.xl[d][k] = static_cast<float>(x[i][d] - (lo[d] + c[d] * cell_size));
-        rows_.cell[d][k] = static_cast<float>(c[d]);
-        rows_.v[d][k] = static_cast<float>(v[i][d]);
-      }
-      rows_.drho[k] = static_cast<float>(rho[i] - rho0_);
-      rows_.p_rho2[k] = static_cast<float>(p[i] / (rho[i] * rho[i]));
-      rows_.sound[k] = static_cast<float>(c_i);
-      rows_.m[k] = static_cast<float>(m[i]);
-      rows_.vol[k] = static_cast<float>(m[i] / rho[i]);
-    }
-    return mx;
+        for (std::size_t k = r.begin(); k != r.end(); ++k) {
+          const std::size_t i = sorted[k];
+          // Expansion (splashes, flow leaving a convex corner) is floored; compression beyond the
+          // limit, or a non-finite density, is an instability and stops the run.
+          if (rho[i] < floor) rho[i] = floor;
+          const double ratio = rho[i] / rho0_;
+          if (!(ratio - 1.0 <= density_limit_)) bad.store(true, std::memory_order_relaxed);
+          p[i] = B_ * (tait_power(ratio, gamma_) - 1.0);  // Eq. 3
+          if (clip_negative_) p[i] = std::max(p[i], 0.0);
+          const double c_i = sound_speed(ratio);
+          mx.first = std::max(mx.first, c_i);
+          mx.second = std::max(mx.second, v[i].squaredNorm());
+          // What the vector pair loop reads (pair_rows.hpp), at the particle's rank: float,
+          // positions relative to the particle's cell. Positions and velocities are final here:
+          // the pre-pass runs after the neighbour rebuild, so x is in the cell it was binned in.
+          const std::array<int, D> c = sc.grid.coords(x[i]);
+          for (int d = 0; d < D; ++d) {
+            rows_.xl[d][k] = static_cast<float>(x[i][d] - (lo[d] + c[d] * cell_size));
+            rows_.cell[d][k] = static_cast<float>(c[d]);
+            rows_.v[d][k] = static_cast<float>(v[i][d]);
+          }
+          rows_.drho[k] = static_cast<float>(rho[i] - rho0_);
+          rows_.p_rho2[k] = static_cast<float>(p[i] / (rho[i] * rho[i]));
+          rows_.sound[k] = static_cast<float>(c_i);
+          rows_.m[k] = static_cast<float>(m[i]);
+          rows_.vol[k] = static_cast<float>(m[i] / rho[i]);
+        }
+        return mx;
       },
       [](std::pair<double, double> a, const std::pair<double, double>& b) {
         return std::pair<double, double>{std::max(a.first, b.first), std::max(a.second, b.second)};
@@ -381,9 +381,9 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 16), [&](const auto& r) {
     for (std::size_t b = r.begin(); b != r.end(); ++b) {
       const std::size_t s = block_start_[b], e = block_start_[b + 1];
-      reach_[b] = std::max<std::size_t>(
-          e, sc.grid.forward_reach(cells.cell[cells.sorted[s]], cells.cell[cells.sorted[e - 1]],
-                                   cells));
+      reach_[b] =
+          std::max<std::size_t>(e, sc.grid.forward_reach(cells.cell[cells.sorted[s]],
+                                                         cells.cell[cells.sorted[e - 1]], cells));
     }
   });
   offset_[0] = 0;
@@ -396,8 +396,8 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   sum_dr_.resize(offset_[nb]);
   sum_close_.resize(offset_[nb]);
   if (n)
-    buffer_max_ = std::max(buffer_max_, static_cast<double>(offset_[nb] - nb * kRowPad) /
-                                            static_cast<double>(n));
+    buffer_max_ = std::max(
+        buffer_max_, static_cast<double>(offset_[nb] - nb * kRowPad) / static_cast<double>(n));
 
   // Pass 1: each pair once, in rank order inside each block: the fluid-fluid pairs in the vector
   // loop (pair_rows.hpp), then each particle's fluid-wall pairs.
@@ -576,6 +576,7 @@ Json WcSph<D>::info() const {
           {"expected_max_velocity_m_per_s", v_expected_},
           {"h_m", h_},
           {"kernel", kernel_name(kernel_)},
+          {"vector_target", vector_target()},
           {"max_mach", mach_max_},
           {"max_paired_fraction", paired_max_},
           {"scatter_buffer_per_particle", buffer_max_},

@@ -90,7 +90,8 @@ class WcSph final : public Module<D> {
   double density_at(double p) const { return rho0_ * std::pow(1.0 + p / B_, 1.0 / gamma_); }
   // The Tait fluid's speed of sound at rho = ratio rho0: c0 ratio^((gamma - 1) / 2).
   double sound_speed(double ratio) const {
-    return gamma_ == 7.0 ? c0_ * ratio * ratio * ratio : c0_ * std::pow(ratio, 0.5 * (gamma_ - 1.0));
+    return gamma_ == 7.0 ? c0_ * ratio * ratio * ratio
+                         : c0_ * std::pow(ratio, 0.5 * (gamma_ - 1.0));
   }
   template <class Kernel>
   void interact(Scene<D>& sc, const Kernel& kernel);
@@ -134,8 +135,8 @@ class WcSph final : public Module<D> {
   // What the vector pair loop reads of each fluid particle, float, in rank order (the neighbour
   // grid's (cell, id) order), so a cell's neighbours are contiguous; written by the pre-pass.
   RowPack<D> rows_;
-  std::vector<std::uint8_t> near_wall_;  // per cell: 1 where a wall particle is in reach
-  std::vector<std::size_t> block_start_;                 // nb + 1 ranks
+  std::vector<std::uint8_t> near_wall_;   // per cell: 1 where a wall particle is in reach
+  std::vector<std::size_t> block_start_;  // nb + 1 ranks
   std::vector<std::size_t> reach_, offset_, reach_max_;  // per block
   double buffer_max_ = 0;  // the largest total of the blocks' buffers over the run, per particle
   // Limits from the last compute().
