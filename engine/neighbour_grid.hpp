@@ -9,6 +9,7 @@
 #pragma once
 
 #include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/parallel_scan.h>
 
 #include <algorithm>
 #include <array>
@@ -110,13 +111,35 @@ class NeighbourGrid {
     });
     if (outside) report_outside(x, id);
 
-    b.cell_start.assign(ncells_ + 1, 0);
+    // Counting sort by cell. The passes over the cells (most of them empty in a scene with air
+    // above the water) run in parallel: the clearing, the prefix sum (a deterministic scan) and
+    // the fill pointers; the two passes over the particles stay serial (stable, in slot order).
+    b.cell_start.resize(ncells_ + 1);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ncells_ + 1, 16384), [&](const auto& r) {
+      std::fill(b.cell_start.begin() + r.begin(), b.cell_start.begin() + r.end(), Index{0});
+    });
     for (std::size_t i = 0; i < n; ++i)
       ++b.cell_start[b.cell[i] + 1];
-    for (std::size_t c = 0; c < ncells_; ++c)
-      b.cell_start[c + 1] += b.cell_start[c];
+    tbb::parallel_scan(
+        tbb::blocked_range<std::size_t>(1, ncells_ + 1, 16384), Index{0},
+        [&](const tbb::blocked_range<std::size_t>& r, Index sum, bool final) {
+          for (std::size_t c = r.begin(); c != r.end(); ++c) {
+            sum += b.cell_start[c];
+            if (final) b.cell_start[c] = sum;
+          }
+          return sum;
+        },
+        [](Index a, Index c) { return a + c; });
     b.sorted.resize(n);
-    std::vector<Index> fill(b.cell_start.begin(), b.cell_start.end() - 1);
+    // Scratch kept between calls (no allocation per step), per calling thread; the workers get
+    // it by reference (a thread_local named inside the lambda would be their own).
+    thread_local std::vector<Index> scratch;
+    std::vector<Index>& fill = scratch;
+    fill.resize(ncells_);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ncells_, 16384), [&](const auto& r) {
+      std::copy(b.cell_start.begin() + r.begin(), b.cell_start.begin() + r.end(),
+                fill.begin() + r.begin());
+    });
     for (std::size_t i = 0; i < n; ++i)
       b.sorted[fill[b.cell[i]]++] = static_cast<Index>(i);
     // Inside each cell, order by id (rows are short and nearly sorted: insertion sort).

@@ -33,9 +33,9 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
   const std::size_t Nd = hn::Lanes(dd);
   const std::size_t N = hn::Lanes(df);
   const float inv_h_s = static_cast<float>(1.0 / k.h);
-  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f), two = hn::Set(df, 2.0f),
-           half = hn::Set(df, 0.5f);
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f), two = hn::Set(df, 2.0f);
   const VF h = hn::Set(df, static_cast<float>(k.h)), inv_h = hn::Set(df, inv_h_s);
+  const VF inv_2h = hn::Set(df, 0.5f * inv_h_s);
   const VF rc2 = hn::Set(df, static_cast<float>(k.rc2));
   const VF close2 = hn::Set(df, static_cast<float>(k.close2));
   const VF L = hn::Set(df, static_cast<float>(k.cell_size));
@@ -81,6 +81,7 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
     const VF drho_i = hn::Set(df, pk.drho[i]), p_i = hn::Set(df, pk.p_rho2[i]),
              c_i = hn::Set(df, pk.sound[i]), m_i = hn::Set(df, pk.m[i]),
              vol_i = hn::Set(df, pk.vol[i]);
+    const VF rho_i2 = two_rho0 + drho_i;  // rho_i + rho0
     VF dr_i = zero, close_i = zero;
     // The particles of a cell share their ranges but for the own row's start (rank i + 1).
     const std::uint32_t cell = cells.cell[cells.sorted[i]];
@@ -111,19 +112,20 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
           vr = vr + dv[d] * dx[d];
         }
         const auto active = hn::And(in_range, r2 < rc2);
-        const VF q = hn::Sqrt(r2) * inv_h;
+        const VF r = hn::Sqrt(r2);
         VF F;
         if constexpr (Wendland) {
-          const VF t = one - half * q;
+          const VF t = one - r * inv_2h;  // 1 - q / 2
           F = fw * t * t * t;
         } else {
+          const VF q = r * inv_h;
           const VF t = two - q;
           F = hn::IfThenElse(q < one, fc * (hn::Set(df, -3.0f) + hn::Set(df, 2.25f) * q),
                              fc_out * t * t / q);
         }
         F = hn::IfThenElseZero(active, F);  // zero beyond the support: every term below is zero
         const VF drho_j = hn::LoadU(df, drho_p + j0);
-        const VF rsum = (two_rho0 + drho_i) + drho_j;  // rho_i + rho_j
+        const VF rsum = rho_i2 + drho_j;  // rho_i + rho_j
         // One division: 1 / ((r^2 + eta^2)(rho_i + rho_j)) gives both reciprocals.
         const VF re = r2 + eta2;
         const VF inv = one / (re * rsum);

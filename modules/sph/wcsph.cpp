@@ -416,8 +416,8 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   for (int d = 0; d < D; ++d)
     kc.g[d] = g[d];
   kc.wendland = kernel_ == KernelKind::WendlandC2;
-  if (walls_) {  // the cells with wall particles in their neighbourhood
-    near_wall_.assign(sc.grid.cell_count(), 0);
+  if (walls_ && near_wall_.empty()) {  // the cells with wall particles in their neighbourhood:
+    near_wall_.assign(sc.grid.cell_count(), 0);  // once, as the walls are fixed (binned once)
     sc.grid.mark_neighbourhoods(sc.cells(*walls_), near_wall_);
   }
   const double mu_all = tbb::parallel_reduce(
