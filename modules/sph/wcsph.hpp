@@ -35,6 +35,10 @@
 //   v_expected = max(sqrt(2 |g| H), initial speeds) unless given.
 // Time-step limits: acoustic h / (c_max + mu_max), force sqrt(h / |a|_max) (both times /time/cfl),
 //   viscous 0.125 h^2 / nu.
+// Precision: the fluid-fluid pair terms are computed in float, several pairs per instruction
+//   (pair_rows.hpp; about 1e-7 of the terms, tested against the equations in double); the pair
+//   forces are summed in double (momentum to round-off); positions, velocities and densities
+//   are integrated in double; the fluid-wall pairs are double.
 // Defaults (the scene's /kernel Wendland C2, alpha = 0.01, Fourtakas delta = 0.1, nu = 1e-6,
 //   clipped tension): the dam break and the tank stay stable and accurate with them; docs/sph.md
 //   has the measurements.

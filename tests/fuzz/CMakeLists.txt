@@ -7,6 +7,7 @@ add_executable(fuzz_config
   ${PROJECT_SOURCE_DIR}/engine/scene.cpp
   ${PROJECT_SOURCE_DIR}/modules/registry.cpp
   ${PROJECT_SOURCE_DIR}/modules/sph/wcsph.cpp
+  ${PROJECT_SOURCE_DIR}/modules/sph/pair_rows.cpp
   ${PROJECT_SOURCE_DIR}/modules/dem/hertz_mindlin.cpp
   ${PROJECT_SOURCE_DIR}/modules/coupling/darcy.cpp
   ${PROJECT_SOURCE_DIR}/modules/probes/wave_gauges.cpp)
@@ -14,4 +15,4 @@ target_include_directories(fuzz_config PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(fuzz_config PRIVATE JSON_DIAGNOSTICS=1)
 target_compile_options(fuzz_config PRIVATE ${FUZZ_FLAGS})
 target_link_options(fuzz_config PRIVATE -fsanitize=fuzzer,address,undefined)
-target_link_libraries(fuzz_config PRIVATE TBB::tbb Eigen3::Eigen nlohmann_json::nlohmann_json valijson)
+target_link_libraries(fuzz_config PRIVATE TBB::tbb Eigen3::Eigen nlohmann_json::nlohmann_json valijson hwy::hwy)
