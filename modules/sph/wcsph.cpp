@@ -425,16 +425,13 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
       [&](const tbb::blocked_range<std::size_t>& r, double mu_max) {
         for (std::size_t b = r.begin(); b != r.end(); ++b) {
           const std::size_t s = block_start_[b], e = block_start_[b + 1];
-          const std::size_t len = offset_[b + 1] - offset_[b];
+          // The buffers are zero here: pass 2 clears each entry as it reads it, every entry is
+          // read once, and the padding only ever receives exact zeros (no clearing pass).
           RowSums out{};
-          for (int d = 0; d < D; ++d) {
+          for (int d = 0; d < D; ++d)
             out.f[d] = sum_f_[d].data() + offset_[b];
-            std::fill(out.f[d], out.f[d] + len, 0.0);
-          }
           out.dr = sum_dr_.data() + offset_[b];
           out.close = sum_close_.data() + offset_[b];
-          std::fill(out.dr, out.dr + len, 0.0f);
-          std::fill(out.close, out.close + len, 0.0f);
           mu_max = std::max(mu_max, pair_rows<D>(sc.grid, cells, rows_, s, e, out, kc));
           if (!walls_) continue;
           const auto& xw = walls_->position();
@@ -473,12 +470,16 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
       [](double a, double b) { return std::max(a, b); });
 
   // Pass 2: each particle's block sum plus the earlier blocks' overlaps, in block order.
+  // Takes entry k of the buffers and leaves it zero for the next step's pass 1.
   auto sum_at = [&](std::size_t k) {
     Sum t;
-    for (int d = 0; d < D; ++d)
+    for (int d = 0; d < D; ++d) {
       t.a[d] = sum_f_[d][k];  // the force until divided by the mass below
+      sum_f_[d][k] = 0.0;
+    }
     t.dr = sum_dr_[k];
     t.close = sum_close_[k] > 0.0f;
+    sum_dr_[k] = sum_close_[k] = 0.0f;
     return t;
   };
   const auto& sorted = cells.sorted;
