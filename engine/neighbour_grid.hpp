@@ -33,6 +33,7 @@ class NeighbourGrid {
     std::vector<Index> cell_start;    // ncells + 1 entries
     std::vector<Index> sorted;        // particle slots in (cell, id) order
     std::vector<std::uint32_t> cell;  // cell of each slot
+    std::vector<Index> fill;          // bin()'s scratch, kept so a step allocates nothing
   };
 
   NeighbourGrid() = default;
@@ -131,10 +132,7 @@ class NeighbourGrid {
         },
         [](Index a, Index c) { return a + c; });
     b.sorted.resize(n);
-    // Scratch kept between calls (no allocation per step), per calling thread; the workers get
-    // it by reference (a thread_local named inside the lambda would be their own).
-    thread_local std::vector<Index> scratch;
-    std::vector<Index>& fill = scratch;
+    std::vector<Index>& fill = b.fill;
     fill.resize(ncells_);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ncells_, 16384), [&](const auto& r) {
       std::copy(b.cell_start.begin() + r.begin(), b.cell_start.begin() + r.end(),

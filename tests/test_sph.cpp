@@ -1,6 +1,7 @@
 // sph/wcsph: kernels (2D, 3D), the hydrostatic tank, a reduced dam break against Martin & Moyce,
 // a small 3D dam break, and thread-count independence.
 #include <gtest/gtest.h>
+#include <hwy/targets.h>
 #include <oneapi/tbb/global_control.h>
 
 #include <random>
@@ -8,6 +9,7 @@
 #include "dam_break.hpp"
 #include "engine/geometry.hpp"
 #include "engine/kernels.hpp"
+#include "modules/sph/pair_rows.hpp"
 #include "modules/sph/wcsph.hpp"
 
 namespace upm::test {
@@ -279,6 +281,14 @@ void check_pairs_against_brute_force(const std::string& kernel) {
   sph->compute(*sc);
   const auto& acc = f.template get<Vec<D>>("sph_acceleration");
   const auto& drho = f.template get<double>("drho");
+  // The same state evaluated again gives the same bits: nothing of one evaluation is left in the
+  // loop's buffers for the next (pass 2 clears them as it reads them).
+  const std::vector<Vec<D>> acc1 = acc;
+  const std::vector<double> drho1 = drho;
+  sph->prepass(*sc);
+  sph->compute(*sc);
+  ASSERT_EQ(acc1, acc);
+  ASSERT_EQ(drho1, drho);
   const auto& p = f.template get<double>("pressure");
   const auto& x = f.position();
   const auto& v = f.velocity();
@@ -319,19 +329,29 @@ void check_pairs_against_brute_force(const std::string& kernel) {
       if (scale_dr > 0) worst_dr = std::max(worst_dr, std::abs(drho[i] - dr) / scale_dr);
     }
   });
-  std::cout << D << "D " << kernel << ", " << f.size() << " particles: largest error " << worst_a
-            << " (acceleration), " << worst_dr << " (density rate) of the terms' sum\n";
+  std::cout << D << "D " << kernel << " on " << sph::vector_target() << ", " << f.size()
+            << " particles: largest error " << worst_a << " (acceleration), " << worst_dr
+            << " (density rate) of the terms' sum\n";
   EXPECT_LT(worst_a, 1e-5);
   EXPECT_LT(worst_dr, 1e-5);
 }
 
+// On every instruction set this CPU and build have (AVX-512, AVX2, SSE4, ..., the emulated
+// 128-bit baseline), not only the best one the program picks.
+template <int D>
+void check_pairs_on_every_target() {
+  for (const std::int64_t target : hwy::SupportedAndGeneratedTargets()) {
+    hwy::SetSupportedTargetsForTest(target);
+    check_pairs_against_brute_force<D>("wendland_c2");
+    check_pairs_against_brute_force<D>("cubic_spline");
+  }
+  hwy::SetSupportedTargetsForTest(0);  // back to the best
+}
 TEST(SphPairLoop, MatchesDoubleBruteForce2D) {
-  check_pairs_against_brute_force<2>("wendland_c2");
-  check_pairs_against_brute_force<2>("cubic_spline");
+  check_pairs_on_every_target<2>();
 }
 TEST(SphPairLoop, MatchesDoubleBruteForce3D) {
-  check_pairs_against_brute_force<3>("wendland_c2");
-  check_pairs_against_brute_force<3>("cubic_spline");
+  check_pairs_on_every_target<3>();
 }
 
 TEST(DamBreak, Small3DRunsStable) {
@@ -464,6 +484,25 @@ TEST(SphConfig, WallLayersMustCoverTheKernel) {
     FAIL();
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.where(), "/sets/walls/layers");
+  }
+}
+
+// The float pair terms hold for spacings of 1e-6 to 1e4 m; outside, the scene is refused.
+TEST(SphConfig, SpacingOutsideTheFloatRangeIsRefused) {
+  for (const double dx : {1e-7, 2e4}) {
+    Json doc = load_shipped("ballistic.json");
+    const std::string l = Json(100 * dx).dump(), b = Json(10 * dx).dump();
+    apply_override(doc, "/spacing=" + Json(dx).dump());
+    apply_override(doc, "/domain={\"min\":[-" + l + ",-" + l + "],\"max\":[" + l + "," + l + "]}");
+    apply_override(doc, "/sets/fluid/blocks=[{\"min\":[0,0],\"max\":[" + b + "," + b + "]}]");
+    apply_override(doc, "/modules={\"sph\":{\"wcsph\":{\"c0\":20}}}");
+    try {
+      build_scene<2>(resolve_config(doc, modules::registry()), modules::registry());
+      FAIL() << dx;
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.where(), "/spacing") << dx;
+      EXPECT_NE(std::string(e.what()).find("float"), std::string::npos) << e.what();
+    }
   }
 }
 

@@ -8,6 +8,7 @@
 
 #include "modules/sph/pair_rows.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cstdint>
 
@@ -32,6 +33,7 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
   using VD = hn::Vec<decltype(dd)>;
   const std::size_t Nd = hn::Lanes(dd);
   const std::size_t N = hn::Lanes(df);
+  HWY_ASSERT(N <= kRowPad);  // the padding covers a vector past any range's end
   const float inv_h_s = static_cast<float>(1.0 / k.h);
   const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f), two = hn::Set(df, 2.0f);
   const VF h = hn::Set(df, static_cast<float>(k.h)), inv_h = hn::Set(df, inv_h_s);
@@ -245,13 +247,19 @@ double pair_rows<3>(const NeighbourGrid<3>& grid, const NeighbourGrid<3>::Binned
 
 template <int D>
 void RowPack<D>::resize(std::size_t n) {
-  // Zero padding after the last particle (std::vector keeps it zero: it is never written).
+  // Zero padding after the last particle: the loads past a range's end read finite values.
   const std::size_t len = n + kRowPad;
-  for (int d = 0; d < D; ++d)
-    for (auto* a : {&xl[d], &cell[d], &v[d]})
-      a->resize(len, 0.0f);
+  auto fit = [&](std::vector<float>& a) {
+    a.resize(len);
+    std::fill(a.begin() + static_cast<std::ptrdiff_t>(n), a.end(), 0.0f);
+  };
+  for (int d = 0; d < D; ++d) {
+    fit(xl[d]);
+    fit(cell[d]);
+    fit(v[d]);
+  }
   for (auto* a : {&drho, &p_rho2, &sound, &m, &vol})
-    a->resize(len, 0.0f);
+    fit(*a);
 }
 
 template struct RowPack<2>;

@@ -65,9 +65,19 @@ template <int D>
 double pair_rows(const NeighbourGrid<D>& grid, const typename NeighbourGrid<D>::Binned& cells,
                  const RowPack<D>& pk, std::size_t s, std::size_t e, const RowSums& out,
                  const RowConstants& k);
+template <>
+double pair_rows<2>(const NeighbourGrid<2>& grid, const NeighbourGrid<2>::Binned& cells,
+                    const RowPack<2>& pk, std::size_t s, std::size_t e, const RowSums& out,
+                    const RowConstants& k);
+template <>
+double pair_rows<3>(const NeighbourGrid<3>& grid, const NeighbourGrid<3>::Binned& cells,
+                    const RowPack<3>& pk, std::size_t s, std::size_t e, const RowSums& out,
+                    const RowConstants& k);
 
 // The instruction set the vector pair loop runs on, Highway's name ("AVX3" is AVX-512, then
-// "AVX2", "SSE4", ...): the best this CPU has among those it was built for.
+// "AVX2", "SSE4", ...): the best this CPU has among those it was built for. Each particle's own
+// sum is taken over the vector's lanes, so the last bits of the results depend on the set (not on
+// the thread count): runs and resumes are bit for bit the same on the same set.
 const char* vector_target();
 
 // Limits the vector pair loop to the instruction set `name` (a vector_target() name, any case)

@@ -119,6 +119,14 @@ WcSph<D>::WcSph(const Json& p, const Json& scene) {
   if (p.contains("expected_max_velocity"))
     v_expected_given_ = p["expected_max_velocity"].get<double>();
   dx_ = scene["spacing"].get<double>();
+  // The fluid pair terms are computed in float (pair_rows.hpp): masses, kernel gradients and
+  // their products stay well inside float's range for spacings of 1e-6 to 1e4 m (in 3D the
+  // product of two masses overflows near 3e5 m, the kernel gradient near h = 2e-8 m).
+  if (!(dx_ >= 1e-6 && dx_ <= 1e4))
+    throw ConfigError("/spacing",
+                      "sph/wcsph computes its pair terms in float, which holds for "
+                      "spacings of 1e-6 to 1e4 m; " +
+                          std::to_string(dx_) + " m is outside");
   h_ = dx_ * scene["h_over_dx"].get<double>();
   for (int d = 0; d < D; ++d)
     g_[d] = scene["gravity"][d].get<double>();
@@ -491,6 +499,11 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
           std::size_t first = b;  // the earliest block whose buffer reaches into this one
           while (first > 0 && reach_max_[first - 1] > s)
             --first;
+          // The padding after this block's buffer receives only exact zeros from pass 1; cleared
+          // here all the same, so that a non-finite value (a run going unstable) cannot outlive
+          // the step in an entry no one reads.
+          for (std::size_t k = offset_[b + 1] - kRowPad; k < offset_[b + 1]; ++k)
+            sum_at(k);
           for (std::size_t i = s; i < e; ++i) {
             Sum t = sum_at(offset_[b] + (i - s));
             for (std::size_t o = first; o < b; ++o)
@@ -570,20 +583,23 @@ double WcSph<D>::stored_energy(const Scene<D>&) const {
 
 template <int D>
 Json WcSph<D>::info() const {
-  return {{"c0_m_per_s", c0_},
-          {"B_Pa", B_},
-          {"rho0", rho0_},
-          {"fluid_height_m", H_},
-          {"expected_max_velocity_m_per_s", v_expected_},
-          {"h_m", h_},
-          {"kernel", kernel_name(kernel_)},
-          {"vector_target", vector_target()},
-          {"max_mach", mach_max_},
-          {"max_paired_fraction", paired_max_},
-          {"scatter_buffer_per_particle", buffer_max_},
-          {"density_diffusion", diffusion_ == Diffusion::None      ? "none"
-                                : diffusion_ == Diffusion::Molteni ? "molteni"
-                                                                   : "fourtakas"}};
+  Json info = {{"c0_m_per_s", c0_},
+               {"B_Pa", B_},
+               {"rho0", rho0_},
+               {"fluid_height_m", H_},
+               {"expected_max_velocity_m_per_s", v_expected_},
+               {"h_m", h_},
+               {"kernel", kernel_name(kernel_)},
+               {"vector_target", vector_target()},
+               {"max_mach", mach_max_},
+               {"max_paired_fraction", paired_max_},
+               {"scatter_buffer_per_particle", buffer_max_},
+               {"density_diffusion", diffusion_ == Diffusion::None      ? "none"
+                                     : diffusion_ == Diffusion::Molteni ? "molteni"
+                                                                        : "fourtakas"}};
+  if (!checkpoint_target_.empty() && checkpoint_target_ != vector_target())
+    info["checkpoint_vector_target"] = checkpoint_target_;  // resumed on another set
+  return info;
 }
 
 template <int D>
@@ -597,7 +613,8 @@ Json WcSph<D>::save_state() const {
           {"a_max", a_max_},
           {"mach_max", mach_max_},
           {"paired_max", paired_max_},
-          {"buffer_max", buffer_max_}};
+          {"buffer_max", buffer_max_},
+          {"vector_target", vector_target()}};
 }
 
 template <int D>
@@ -613,6 +630,9 @@ void WcSph<D>::load_state(const Json& s) {
   mach_max_ = s.value("mach_max", 0.0);
   paired_max_ = s.value("paired_max", 0.0);
   buffer_max_ = s.value("buffer_max", 0.0);
+  // A run resumed on another instruction set continues correctly but not bit for bit: the
+  // summary then names the checkpoint's set beside this machine's.
+  checkpoint_target_ = s.value("vector_target", std::string(vector_target()));
 }
 
 template class WcSph<2>;

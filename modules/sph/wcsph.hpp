@@ -139,8 +139,9 @@ class WcSph final : public Module<D> {
   // What the vector pair loop reads of each fluid particle, float, in rank order (the neighbour
   // grid's (cell, id) order), so a cell's neighbours are contiguous; written by the pre-pass.
   RowPack<D> rows_;
-  std::vector<std::uint8_t> near_wall_;   // per cell: 1 where a wall particle is in reach
-  std::vector<std::size_t> block_start_;  // nb + 1 ranks
+  std::vector<std::uint8_t> near_wall_;  // per cell: 1 where a wall particle is in reach
+  std::string checkpoint_target_;        // the vector_target of the checkpoint resumed from, if any
+  std::vector<std::size_t> block_start_;                 // nb + 1 ranks
   std::vector<std::size_t> reach_, offset_, reach_max_;  // per block
   double buffer_max_ = 0;  // the largest total of the blocks' buffers over the run, per particle
   // Limits from the last compute().
