@@ -200,44 +200,6 @@ class NeighbourGrid {
     return nr;
   }
 
-  // Scratch for gather_forward(): neighbour ranks and squared distances.
-  struct Gathered {
-    std::vector<Index> j;
-    std::vector<double> r2;
-    std::size_t size = 0;
-  };
-
-  // Collects the particles of rank k's half stencil closer than r_cut to xk (rank k's position),
-  // in rank order, into g.j (ranks) / g.r2 [0, g.size); pos(rank) gives a particle's position.
-  // The compaction has no branch on the distance: the test r^2 < r_cut^2 is taken for about a
-  // third of the candidates, in no predictable pattern, and its mispredictions cost as much as
-  // the candidates' arithmetic. Every candidate is written and the count advances by the test.
-  template <class Pos>
-  void gather_forward(Index k, const V& xk, const Binned& b, Pos&& pos, double r_cut,
-                      Gathered& g) const {
-    const double rc2 = r_cut * r_cut;
-    Ranges rows;
-    const int nrows = forward_rows(k, b, rows);
-    std::size_t candidates = 0;
-    for (int r = 0; r < nrows; ++r)
-      candidates += rows[r].second - rows[r].first;
-    if (g.j.size() < candidates) {
-      g.j.resize(candidates);
-      g.r2.resize(candidates);
-    }
-    Index* gj = g.j.data();
-    double* gr = g.r2.data();
-    std::size_t n = 0;
-    for (int r = 0; r < nrows; ++r)
-      for (Index j = rows[r].first; j < rows[r].second; ++j) {
-        const double r2 = (xk - pos(j)).squaredNorm();
-        gj[n] = j;
-        gr[n] = r2;
-        n += static_cast<std::size_t>(r2 < rc2);
-      }
-    g.size = n;
-  }
-
   // One past the highest rank that forward_rows() can return for a particle in cell `cell`.
   Index forward_end(std::size_t cell, const Binned& b) const {
     std::array<int, D> c = unlinear(cell);

@@ -72,9 +72,8 @@ TEST(Neighbours, MatchesBruteForceWithLargerCells3D) {
   check_against_brute_force<3>(1.3);
 }
 
-// The half stencil: gather_forward() over every rank finds each pair of particles closer than
-// r_cut exactly once (against brute force), in increasing rank order, never beyond forward_end();
-// one scratch buffer serves queries with more and fewer candidates.
+// The half stencil: forward_rows() over every rank finds each pair of particles closer than r_cut
+// exactly once (against brute force), in increasing rank order, never beyond forward_end().
 template <int D>
 void check_forward_pairs(double cell_factor) {
   std::mt19937_64 rng(7 + D);
@@ -91,23 +90,25 @@ void check_forward_pairs(double cell_factor) {
   typename NeighbourGrid<D>::Binned b;
   grid.bin(x, id, b);
   auto pos = [&](Index rank) -> const Vec<D>& { return x[b.sorted[rank]]; };
-  typename NeighbourGrid<D>::Gathered g;
   std::vector<std::pair<Index, Index>> found, expected;
   std::size_t most = 0;
+  typename NeighbourGrid<D>::Ranges rows;
   for (Index k = 0; k < n; ++k) {
-    grid.gather_forward(k, pos(k), b, pos, rc, g);
+    const int nr = grid.forward_rows(k, b, rows);
     const Index end = grid.forward_end(b.cell[b.sorted[k]], b);
-    for (std::size_t q = 0; q < g.size; ++q) {
-      ASSERT_GT(g.j[q], k);
-      ASSERT_LT(g.j[q], end);
-      if (q) {
-        ASSERT_GT(g.j[q], g.j[q - 1]);
+    Index prev = k;
+    std::size_t pairs = 0;
+    for (int r = 0; r < nr; ++r)
+      for (Index j = rows[r].first; j < rows[r].second; ++j) {
+        ASSERT_GT(j, prev);  // increasing rank order, after k
+        ASSERT_LT(j, end);
+        prev = j;
+        if ((pos(k) - pos(j)).squaredNorm() >= rc * rc) continue;
+        const Index a = b.sorted[k], c = b.sorted[j];
+        found.emplace_back(std::min(a, c), std::max(a, c));
+        ++pairs;
       }
-      ASSERT_EQ(g.r2[q], (pos(k) - pos(g.j[q])).squaredNorm());  // bit for bit
-      const Index a = b.sorted[k], c = b.sorted[g.j[q]];
-      found.emplace_back(std::min(a, c), std::max(a, c));
-    }
-    most = std::max(most, g.size);
+    most = std::max(most, pairs);
   }
   for (Index i = 0; i < n; ++i)
     for (Index j = i + 1; j < n; ++j)

@@ -24,12 +24,10 @@ namespace {
 constexpr const char* kPtr = "/modules/sph/wcsph";
 
 struct Maxima {
-  double c = 0, a = 0, v = 0;
+  double a = 0;            // the largest |a|^2
   std::size_t paired = 0;  // particles with a fluid neighbour closer than dx / 2
   void join(const Maxima& o) {
-    c = std::max(c, o.c);
     a = std::max(a, o.a);
-    v = std::max(v, o.v);
     paired += o.paired;
   }
 };
