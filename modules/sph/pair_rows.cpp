@@ -40,13 +40,14 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
   const VF inv_2h = hn::Set(df, 0.5f * inv_h_s);
   const VF rc2 = hn::Set(df, static_cast<float>(k.rc2));
   const VF close2 = hn::Set(df, static_cast<float>(k.close2));
-  const VF L = hn::Set(df, static_cast<float>(k.cell_size));
+  const float cell_size = static_cast<float>(grid.cell_size());
+  const VF L = hn::Set(df, cell_size);
   const VF two_rho0 = hn::Set(df, static_cast<float>(k.two_rho0));
   const VF eta2 = hn::Set(df, static_cast<float>(k.eta2));
   const VF visc4 = hn::Set(df, static_cast<float>(k.visc4));
   const VF diff = hn::Set(df, static_cast<float>(k.diff));
   // rho^H_ab = (rho0 / c0^2) g . x_ab, gravity along the last axis (WcSph checks it).
-  const VF hyd_g = hn::Set(df, static_cast<float>(k.hydro_rho0 * k.g[D - 1]));
+  const VF hyd_g = hn::Set(df, static_cast<float>(k.hydro_g));
   const VF alpha = hn::Set(df, static_cast<float>(k.alpha));
   // The kernels' constant factors (kernels.hpp): Wendland C2 F = -5 alpha_D / h^2 t^3; the cubic
   // spline F = c (-3 + 2.25 q) for q < 1 and -0.75 c (2 - q)^2 / q below q = 2, c = alpha_D / h^2.
@@ -100,7 +101,7 @@ HWY_INLINE double rows_body(const NeighbourGrid<D>& grid,
       // part of the cells' offset is one number per range.
       VF off[D];
       for (int d = 1; d < D; ++d)
-        off[d] = hn::Set(df, (pk.cell[d][i] - cell_p[d][first]) * static_cast<float>(k.cell_size));
+        off[d] = hn::Set(df, (pk.cell[d][i] - cell_p[d][first]) * cell_size);
       for (std::size_t j0 = first; j0 < last; j0 += N) {
         const auto in_range = hn::FirstN(df, last - j0);
         VF dx[D], dv[D];

@@ -43,9 +43,9 @@ struct RowPack {
 // Constants of the pair terms (WcSph::interact).
 struct RowConstants {
   double h, alpha_k;  // smoothing length, the kernel's normalisation alpha_D
-  double rc2, close2, cell_size, two_rho0;
-  double eta2, visc4, diff, hydro_rho0, alpha;  // diff = 0 without diffusion
-  double g[3];
+  double rc2, close2, two_rho0;
+  double eta2, visc4, diff, alpha;  // diff = 0 without diffusion
+  double hydro_g;  // rho0 g_z / c0^2 (Fourtakas; 0 otherwise): rho^H_ab = hydro_g z_ab
   bool wendland;
 };
 

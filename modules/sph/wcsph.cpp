@@ -412,15 +412,12 @@ void WcSph<D>::interact(Scene<D>& sc, const Kernel& kernel) {
   kc.alpha_k = kernel.normalisation();
   kc.rc2 = support * support;
   kc.close2 = close2;
-  kc.cell_size = sc.grid.cell_size();
   kc.two_rho0 = 2.0 * rho0_;
   kc.eta2 = eta2;
   kc.visc4 = visc4;
   kc.diff = diffuse ? diff : 0.0;
-  kc.hydro_rho0 = fourtakas ? hydro * rho0_ : 0.0;
+  kc.hydro_g = fourtakas ? hydro * rho0_ * g[D - 1] : 0.0;
   kc.alpha = alpha;
-  for (int d = 0; d < D; ++d)
-    kc.g[d] = g[d];
   kc.wendland = kernel_ == KernelKind::WendlandC2;
   if (walls_ && near_wall_.empty()) {  // the cells with wall particles in their neighbourhood:
     near_wall_.assign(sc.grid.cell_count(), 0);  // once, as the walls are fixed (binned once)
