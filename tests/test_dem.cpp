@@ -393,6 +393,41 @@ namespace {
 
 // Rolling resistance: a sphere rolling on a floor decelerates at (5/7) mu_r g (I = 2/5 m R^2)
 // and comes to rest.
+// The side walls of a narrow flume (2D): a grain sliding on a frictionless floor carries its
+// weight on one contact, so the walls slow it at mu_w (r / W) g until it stops, and it stays
+// stopped; 3D scenes are refused (they have their own walls).
+TEST(SideWalls, SlidingGrainDeceleratesAtTheWallRateAndStops) {
+  const double R = 0.005, g = 9.81, mu_w = 0.5, W = 0.1, v0 = 0.2;
+  Json pts = Json::array({{{"position", {-0.1, 0.9999 * R}}, {"velocity", {v0, 0.0}}}});
+  const double a = mu_w * R / W * g, t_stop = v0 / a;
+  Json doc = grain_scene(2, R, 0.0, 0.5, pts, t_stop + 0.1, -g);
+  doc["modules"]["dem"]["hertz_mindlin"]["side_walls"] = {{"width", W}, {"friction", mu_w}};
+  auto sim = make_sim<2>(doc);
+  std::vector<std::pair<double, double>> vx;
+  sim->after_step = [&](const Scene<2>& sc) {
+    vx.emplace_back(sc.time, sc.find("grains")->velocity()[0].x());
+  };
+  sim->run();
+  const auto& grains = *sim->scene().find("grains");
+  const double decel = -slope(vx, 0.2 * t_stop, 0.8 * t_stop);
+  std::cout << "side walls: deceleration " << decel << " (" << a << "), final speed "
+            << grains.velocity()[0].x() << ", spin " << (*grains.angular_velocity)[0][0] << "\n";
+  EXPECT_NEAR(decel, a, 0.01 * a);
+  EXPECT_LT(grains.velocity()[0].norm(), 1e-3 * v0);
+  EXPECT_EQ((*grains.angular_velocity)[0][0], 0.0);  // no torque from the side walls
+
+  Json doc3 = grain_scene(3, R, 0.0, 0.5, Json::array({{{"position", {0.0, 0.0, R}}}}), 0.1, -g);
+  doc3["modules"]["dem"]["hertz_mindlin"]["side_walls"] = {{"width", W}, {"friction", mu_w}};
+  try {
+    make_sim<3>(doc3);
+    FAIL() << "side walls were accepted in 3D";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("/modules/dem/hertz_mindlin/side_walls"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(RollingFriction, DeceleratesAtTheConstantTorqueRate) {
   const double R = 0.005, g = 9.81, mu_r = 0.1, v0 = 0.2;
   Json pts = Json::array({{{"position", {-0.1, 0.9999 * R}}, {"velocity", {v0, 0.0}}}});

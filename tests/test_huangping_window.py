@@ -1,4 +1,4 @@
-"""tools/huangping.py window_maxima on a hand-made gauge file: amplitude, crest-to-trough height, the x and time windows, and gaps (no surface found) in a gauge."""
+"""tools/huangping.py: window_maxima on a hand-made gauge file (amplitude, crest-to-trough height, the x and time windows, gaps in a gauge), and the near-field scene (--river-end) against the full river."""
 import os
 import sys
 import tempfile
@@ -41,6 +41,31 @@ class Window(unittest.TestCase):
         self.assertEqual(hp.window_maxima(self.dir.name, 600.0, 850.0, 4.0)["amplitude_m"], 9.0)
         w = hp.window_maxima(self.dir.name, 600.0, 650.0, 5.0)
         self.assertEqual((w["amplitude_m"], w["height_m"]), (7.0, 10.0))
+
+
+class NearField(unittest.TestCase):
+    def test_the_river_is_cut_by_a_vertical_wall(self):
+        full, near = hp.config(end=17.0), hp.config(end=17.0, river_end=400.0)
+        bank = near["sets"]["walls"]["polylines"][0]["points"]
+        self.assertEqual(bank[:2], full["sets"]["walls"]["polylines"][0]["points"][:2])
+        self.assertEqual([p[0] for p in bank[2:]], [400.0, 400.0])  # vertical, at 400 m
+        self.assertEqual(near["sets"]["fluid"]["blocks"][0]["max"][0], 401.0)
+        self.assertLess(near["domain"]["max"][0], full["domain"]["max"][0])
+        gauges = near["modules"]["probes"]["wave_gauges"]
+        self.assertEqual([a["name"] for a in gauges["areas"]], ["A", "mid"])
+        self.assertEqual(gauges["areas"][0], full["modules"]["probes"]["wave_gauges"]["areas"][0])
+        self.assertEqual(gauges["areas"][1]["to"], 395.0)
+        self.assertNotIn("runup", gauges)  # no far bank
+        self.assertIn("runup", full["modules"]["probes"]["wave_gauges"])
+        self.assertIn("cut at x = 400 m", near["notes"])
+
+    def test_a_wall_whose_reflection_reaches_area_a_in_time_is_refused(self):
+        # release 2 s + (2 x 300 - 150) / 37.05 m/s = 14.1 s < 17 s; 353 m is the nearest wall
+        with self.assertRaises(SystemExit) as e:
+            hp.config(end=17.0, river_end=300.0)
+        self.assertIn("at least 353 m", str(e.exception))
+        with self.assertRaises(SystemExit):
+            hp.config(end=17.0, river_end=700.0)  # on the far bank, not the bed
 
 
 if __name__ == "__main__":

@@ -142,6 +142,29 @@ Json HertzMindlin<D>::parameters(int) {
                         .unit = "1/s",
                         .def = 0.0,
                         .min = 0.0})},
+       {"side_walls",
+        schema::object(
+            "2D: friction of the free grains on the flume's side walls, which a 2D scene does "
+            "not have (a narrow flume: Jop, Forterre & Pouliquen 2005). Each grain stands for "
+            "a slice across the flume of `width`; the walls' shear stress is friction x "
+            "stress_ratio x p, p the grain's mean in-plane contact stress, spread over that "
+            "width: a deceleration friction stress_ratio (r / width) (sum of its contacts' normal "
+            "forces) / m against its velocity, never reversing it. Not in the paper; rigid "
+            "clumps are not affected",
+            {{"width",
+              schema::number(
+                  {.doc = "the flume's width between its side walls", .unit = "m", .gt = 0.0}),
+              true},
+             {"friction",
+              schema::number(
+                  {.doc = "Coulomb friction of the grains on the side walls", .min = 0.0}),
+              true},
+             {"stress_ratio",
+              schema::number({.doc = "the side walls' normal stress over the grain's mean "
+                                     "in-plane stress p (1: the out-of-plane stress is p, as in "
+                                     "plane-strain granular flow)",
+                              .def = 1.0,
+                              .gt = 0.0})}})},
        {"release_time",
         schema::number({.doc = "time at which held_friction gives way to friction and the "
                                "settling damping ends",
@@ -170,6 +193,17 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) {
   release_time_ = p["release_time"].get<double>();
   settling_damping_ = p["settling_damping"].get<double>();
   substeps_ = p["substeps"].get<int>();
+  if (p.contains("side_walls")) {
+    if (D != 2)
+      throw ConfigError(std::string(kPtr) + "/side_walls",
+                        "side walls are for 2D scenes (a 3D scene has its own walls)");
+    const Json& sw = p["side_walls"];
+    side_wall_rate_ = sw["friction"].get<double>() * sw["stress_ratio"].get<double>() * radius_ /
+                      sw["width"].get<double>();
+    if (sw["width"].get<double>() < dx_)
+      throw ConfigError(std::string(kPtr) + "/side_walls/width",
+                        "narrower than one grain (the spacing, " + std::to_string(dx_) + " m)");
+  }
   if (settling_damping_ > 0 && release_time_ <= 0)
     throw ConfigError(std::string(kPtr) + "/settling_damping",
                       "needs /modules/dem/hertz_mindlin/release_time > 0 (when it ends)");
@@ -557,7 +591,7 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
         const double mi = m[i] * A.mass_factor;  // the 3D contact law's mass
         V force = V::Zero();
         R torque = R::Zero();
-        double elastic = 0, deepest = 0;
+        double elastic = 0, deepest = 0, fn_sum = 0;
         std::int64_t deepest_key = 0;
         int found = 0;
         ContactList<D>& out = A.next[i];
@@ -602,6 +636,7 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
             ++out.count;
           }
           ++found;
+          fn_sum += fn;
           force += fn * nrm + ft;
           if constexpr (D == 2)
             torque[0] += -r * (nrm.x() * ft.y() - nrm.y() * ft.x());
@@ -704,6 +739,16 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
         }
         acc[i] = force / mi;
         alpha[i] = torque / (inertia_factor * mi);
+        if (side_wall_rate_ > 0 && !sa.rigid.enabled) {
+          // The side walls' friction on the grain's slice: against its velocity (the contact
+          // point on a side wall moves with the grain's centre: in-plane spin does not move it),
+          // capped so that it alone never reverses the velocity within this (sub-)step.
+          const double speed = v[i].norm();
+          if (speed > 0) {
+            const double decel = side_wall_rate_ * fn_sum / mi;
+            acc[i] -= std::min(decel, speed / std::max(dt, 1e-300)) / speed * v[i];
+          }
+        }
         if (settling) {  // dynamic relaxation before the release
           acc[i] -= settling_damping_ * v[i];
           alpha[i] -= settling_damping_ * w[i];
@@ -840,6 +885,7 @@ Json HertzMindlin<D>::info() const {
   return {{"radius_m", radius_},
           {"rayleigh_time_s", tr},
           {"substeps", substeps_},
+          {"side_wall_rate", side_wall_rate_},
           {"substeps_most", substeps_ == 0 ? substeps_used_ : substeps_},
           {"contacts_per_particle", evaluations_ ? contact_sum_ / evaluations_ : 0.0},
           {"max_contacts_per_particle", max_contacts_},

@@ -18,6 +18,10 @@
 //               exactly e; beta is calibrated instead: e(beta) of the dimensionless clipped law
 //               x'' = -max(0, x^(3/2) + sqrt(5) |beta| x^(1/4) x') is integrated once and inverted,
 //               so the measured restitution equals the input e for any speed.
+//   side walls  optional, 2D, not in the paper: the friction of a narrow flume's side walls on
+//               each free grain's slice across it, mu_w K p over the width W: a deceleration
+//               mu_w K (r / W) sum(F_n) / m against v, never reversing it (p = r sum(F_n) /
+//               (2 A) is the grain's mean in-plane contact stress, A its cell)
 //   rolling     optional, not in the paper: T_r = -mu_r R* F_n w_r/|w_r| (constant directional
 //               torque, Zhou et al. 1999), w_r the relative spin's part in the contact plane (in 3D
 //               the twist about n rolls nothing and is not resisted), capped so one step never
@@ -138,10 +142,11 @@ class HertzMindlin final : public Module<D> {
   std::vector<Material> materials_;  // the solid sets in solid_names_ order, then the walls
   double dx_, radius_, max_overlap_, thickness_, release_time_ = 0;
   double settling_damping_ = 0;
-  int substeps_ = 1;       // 0: as many as each step needs (Scene::substep_rule)
-  int substeps_used_ = 0;  // the most sub-steps one step took (substeps = 0)
-  double vmax_ = 0;        // with sub-steps: the fastest solid at the last step's end
-  double reach_ = 0;       // the grid cell less the contact range 2 r
+  double side_wall_rate_ = 0;  // 2D side walls: friction x stress_ratio x r / width (0: none)
+  int substeps_ = 1;           // 0: as many as each step needs (Scene::substep_rule)
+  int substeps_used_ = 0;      // the most sub-steps one step took (substeps = 0)
+  double vmax_ = 0;            // with sub-steps: the fastest solid at the last step's end
+  double reach_ = 0;           // the grid cell less the contact range 2 r
   std::vector<std::string> solid_names_;
   std::vector<SolidSet> solids_;
   std::vector<PairLaw> laws_;  // n_mat x n_mat, the last material is the walls
