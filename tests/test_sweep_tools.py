@@ -89,6 +89,25 @@ class GaugeMeasures(unittest.TestCase):
                   (2.5, -3.0)]
         self.assertEqual(gs.measures(series), (2.0, 0.5, -1.0))
 
+    def test_a_run_whose_gauges_end_before_the_window_is_refused(self):
+        with tempfile.TemporaryDirectory() as run:
+            with open(os.path.join(run, "resolved_config.json"), "w") as f:
+                f.write('{"modules": {"dem": {"hertz_mindlin": {"release_time": 0.3}}}}')
+            cols = ["eta_x%.3f_m" % x for x in gs.GAUGES]
+
+            def write(t_end):
+                with open(os.path.join(run, "wave_gauges.csv"), "w") as f:
+                    f.write(",".join(["time_s"] + cols) + "\n")
+                    for k in range(int(round(t_end / 0.1)) + 1):
+                        f.write(",".join(["%.1f" % (0.1 * k)] + ["0.001"] * 4) + "\n")
+
+            write(2.0)  # 1.7 s after the release: a run still going
+            with self.assertRaises(SystemExit) as e:
+                gs.simulated(run)
+            self.assertIn("1.700 s after the release", str(e.exception))
+            write(2.3)  # the whole window
+            self.assertEqual(sorted(gs.simulated(run)), gs.GAUGES)
+
     def test_the_measurement_reads_in_metres(self):
         m = gs.measured()
         self.assertEqual(sorted(m), gs.GAUGES)

@@ -14,6 +14,7 @@ trough is the smallest elevation after that crest. The same rule is applied to t
 import argparse
 import csv
 import json
+import math
 import os
 import sys
 
@@ -37,6 +38,12 @@ def simulated(run):
         release = json.load(f)["modules"]["dem"]["hertz_mindlin"]["release_time"]
     with open(os.path.join(run, "wave_gauges.csv")) as f:
         rows = list(csv.DictReader(f))
+    # A run still going (or stopped early) has gauges that end before the window does: its
+    # crest and trough would be read from a part of the record, so it is refused.
+    last = float(rows[-1]["time_s"]) - release if rows else -math.inf
+    if last < WINDOW - 1e-9:
+        sys.exit("%s: the gauges end %.3f s after the release, before the %.1f s compared: the run "
+                 "is still going or stopped early (its log says which)" % (run, last, WINDOW))
     out = {}
     for x in GAUGES:
         col = "eta_x%.3f_m" % x
