@@ -2,6 +2,8 @@
 
 #include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/parallel_reduce.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -399,6 +401,38 @@ void Simulation<D>::write_checkpoint() {
   prune_checkpoints(opt_.out_dir, 2);
 }
 
+// One run at a time writes into an output directory: an exclusive lock on DIR/.upm.lock (flock,
+// released by the kernel when the process ends, however it ends), taken before --overwrite
+// removes anything. A second run into the same directory stops at once, naming the first one's
+// pid, instead of removing its frames under it or mixing its own with them.
+template <int D>
+struct Simulation<D>::RunLock {
+  int fd = -1;
+  explicit RunLock(const std::string& dir) {
+    const std::string path = (fs::path(dir) / ".upm.lock").string();
+    fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) throw IoError(path, "cannot open the output directory's lock");
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      char buf[32] = {};
+      const ssize_t n = ::pread(fd, buf, sizeof buf - 1, 0);
+      ::close(fd);
+      const std::string pid = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : "?";
+      throw UsageError("--out " + dir + ": another run (pid " + pid +
+                       ") is writing there; wait for it to end or choose another --out");
+    }
+    const std::string pid = std::to_string(::getpid());
+    if (::ftruncate(fd, 0) != 0 ||
+        ::pwrite(fd, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
+      // The pid is only for the other run's message; the lock holds without it.
+    }
+  }
+  ~RunLock() {
+    if (fd >= 0) ::close(fd);
+  }
+  RunLock(const RunLock&) = delete;
+  RunLock& operator=(const RunLock&) = delete;
+};
+
 template <int D>
 RunReport Simulation<D>::run() {
   Scene<D>& sc = *scene_;
@@ -408,13 +442,12 @@ RunReport Simulation<D>::run() {
     names.push_back(s->name());
   if (!resumed_) run_id_ = new_run_id();
   if (!opt_.out_dir.empty()) {
-    if (!resumed_) {
-      check_output_dir(opt_.out_dir, opt_.overwrite);
-      if (opt_.overwrite) remove_earlier_run(opt_.out_dir);
-    }
+    if (!resumed_) check_output_dir(opt_.out_dir, opt_.overwrite);
     std::error_code ec;
     fs::create_directories(opt_.out_dir, ec);
     if (ec) throw IoError(opt_.out_dir, "cannot create the output directory: " + ec.message());
+    lock_ = std::make_unique<RunLock>(opt_.out_dir);
+    if (!resumed_ && opt_.overwrite) remove_earlier_run(opt_.out_dir);
     write_text_atomic((fs::path(opt_.out_dir) / "resolved_config.json").string(),
                       sc.config.dump(2) + "\n");
     out_ = std::make_unique<Output>(opt_.out_dir, names);

@@ -88,6 +88,8 @@ class Simulation {
   std::atomic<bool> first_evaluation_{true};  // read by graph nodes on worker threads
   struct Output;
   std::unique_ptr<Output> out_;
+  struct RunLock;  // the output directory's lock, held for the run
+  std::unique_ptr<RunLock> lock_;
   double last_progress_ = -1e9;
   std::string binding_;
 };

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -114,6 +115,32 @@ TEST(Cli, UnwritableOutputDirectoryExitsTwoBeforeTheRun) {
   r = run_engine("--config " + kBallistic + " --out " + tmp.str("a_file"));
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("not a directory"), std::string::npos);
+}
+
+// Two runs into one directory: while one holds it (its lock), a second stops at once with exit 2,
+// naming the first one's pid, and --overwrite removes nothing; once the first has ended, the
+// second runs.
+TEST(Cli, SecondRunIntoADirectoryInUseIsRefusedAndRemovesNothing) {
+  TempDir tmp;
+  const fs::path out = tmp.path() / "run";
+  auto r = run_engine("--config " + kBallistic + " --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::size_t frames = count_vtu(out / "fluid");
+  ASSERT_GT(frames, 0u);
+  const int fd = ::open((out / ".upm.lock").c_str(), O_RDWR);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);  // a run still going, as far as the engine sees
+  const std::string pid = std::to_string(::getpid());
+  ASSERT_EQ(::ftruncate(fd, 0), 0);
+  ASSERT_EQ(::pwrite(fd, pid.data(), pid.size(), 0), static_cast<ssize_t>(pid.size()));
+  r = run_engine("--config " + kBallistic + " --overwrite --out " + out.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("another run (pid " + pid + ") is writing there"), std::string::npos)
+      << r.output;
+  EXPECT_EQ(count_vtu(out / "fluid"), frames);  // nothing removed
+  ::close(fd);
+  r = run_engine("--config " + kBallistic + " --overwrite --out " + out.string());
+  EXPECT_EQ(r.code, 0) << r.output;
 }
 
 TEST(Cli, ValidateOnlyAndPrintConfigWriteNothing) {
