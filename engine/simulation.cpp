@@ -1,8 +1,8 @@
 #include "engine/simulation.hpp"
 
+#include <fcntl.h>
 #include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/parallel_reduce.h>
-#include <fcntl.h>
 #include <sys/file.h>
 #include <unistd.h>
 
