@@ -86,10 +86,12 @@ class Simulation {
   StepGraph graph_;
   LeapfrogKDK<D> integrator_;
   std::atomic<bool> first_evaluation_{true};  // read by graph nodes on worker threads
+  // The output directory's lock, held for the run; declared before out_ so that it is released
+  // after the frame writer has finished.
+  struct RunLock;
+  std::unique_ptr<RunLock> lock_;
   struct Output;
   std::unique_ptr<Output> out_;
-  struct RunLock;  // the output directory's lock, held for the run
-  std::unique_ptr<RunLock> lock_;
   double last_progress_ = -1e9;
   std::string binding_;
 };

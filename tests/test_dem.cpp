@@ -391,30 +391,44 @@ TEST(GranularCollapse, RunsStableToRest) {
 namespace upm::test {
 namespace {
 
-// Rolling resistance: a sphere rolling on a floor decelerates at (5/7) mu_r g (I = 2/5 m R^2)
-// and comes to rest.
 // The side walls of a narrow flume (2D): a grain sliding on a frictionless floor carries its
 // weight on one contact, so the walls slow it at mu_w (r / W) g until it stops, and it stays
-// stopped; 3D scenes are refused (they have their own walls).
+// stopped (without the cap it would chatter about zero at a dt, 1e-6 m/s); the same with DEM
+// sub-steps; a rigid clump is not slowed; 3D scenes are refused (they have their own walls).
 TEST(SideWalls, SlidingGrainDeceleratesAtTheWallRateAndStops) {
   const double R = 0.005, g = 9.81, mu_w = 0.5, W = 0.1, v0 = 0.2;
   Json pts = Json::array({{{"position", {-0.1, 0.9999 * R}}, {"velocity", {v0, 0.0}}}});
   const double a = mu_w * R / W * g, t_stop = v0 / a;
-  Json doc = grain_scene(2, R, 0.0, 0.5, pts, t_stop + 0.1, -g);
+  for (const int substeps : {1, 4}) {
+    Json doc = grain_scene(2, R, 0.0, 0.5, pts, t_stop + 0.1, -g);
+    doc["modules"]["dem"]["hertz_mindlin"]["side_walls"] = {{"width", W}, {"friction", mu_w}};
+    doc["modules"]["dem"]["hertz_mindlin"]["substeps"] = substeps;
+    auto sim = make_sim<2>(doc);
+    std::vector<std::pair<double, double>> vx;
+    sim->after_step = [&](const Scene<2>& sc) {
+      vx.emplace_back(sc.time, sc.find("grains")->velocity()[0].x());
+    };
+    sim->run();
+    const auto& grains = *sim->scene().find("grains");
+    const double decel = -slope(vx, 0.2 * t_stop, 0.8 * t_stop);
+    std::cout << "side walls, " << substeps << " sub-steps: deceleration " << decel << " (" << a
+              << "), final speed " << grains.velocity()[0].x() << ", spin "
+              << (*grains.angular_velocity)[0][0] << "\n";
+    EXPECT_NEAR(decel, a, 0.01 * a);
+    EXPECT_LT(grains.velocity()[0].norm(), 1e-12 * v0);
+    EXPECT_EQ((*grains.angular_velocity)[0][0], 0.0);  // no torque from the side walls
+  }
+
+  // A clump sliding on the frictionless floor keeps its speed.
+  Json doc = grain_scene(2, R, 0.0, 0.5, Json::array(), 0.2, -g);
+  erase_key(doc["sets"]["grains"], "points");
+  doc["sets"]["grains"]["blocks"] = {
+      {{"min", {-0.1, 0.0}}, {"max", {-0.06, 0.02}}, {"velocity", {v0, 0.0}}}};
+  doc["sets"]["grains"]["rigid"] = {{"translation", "free"}, {"rotation", false}};
   doc["modules"]["dem"]["hertz_mindlin"]["side_walls"] = {{"width", W}, {"friction", mu_w}};
-  auto sim = make_sim<2>(doc);
-  std::vector<std::pair<double, double>> vx;
-  sim->after_step = [&](const Scene<2>& sc) {
-    vx.emplace_back(sc.time, sc.find("grains")->velocity()[0].x());
-  };
-  sim->run();
-  const auto& grains = *sim->scene().find("grains");
-  const double decel = -slope(vx, 0.2 * t_stop, 0.8 * t_stop);
-  std::cout << "side walls: deceleration " << decel << " (" << a << "), final speed "
-            << grains.velocity()[0].x() << ", spin " << (*grains.angular_velocity)[0][0] << "\n";
-  EXPECT_NEAR(decel, a, 0.01 * a);
-  EXPECT_LT(grains.velocity()[0].norm(), 1e-3 * v0);
-  EXPECT_EQ((*grains.angular_velocity)[0][0], 0.0);  // no torque from the side walls
+  auto clump = make_sim<2>(doc);
+  clump->run();
+  EXPECT_NEAR(clump->scene().find("grains")->rigid.V.x(), v0, 1e-9 * v0);
 
   Json doc3 = grain_scene(3, R, 0.0, 0.5, Json::array({{{"position", {0.0, 0.0, R}}}}), 0.1, -g);
   doc3["modules"]["dem"]["hertz_mindlin"]["side_walls"] = {{"width", W}, {"friction", mu_w}};
@@ -428,6 +442,8 @@ TEST(SideWalls, SlidingGrainDeceleratesAtTheWallRateAndStops) {
   }
 }
 
+// Rolling resistance: a sphere rolling on a floor decelerates at (5/7) mu_r g (I = 2/5 m R^2)
+// and comes to rest.
 TEST(RollingFriction, DeceleratesAtTheConstantTorqueRate) {
   const double R = 0.005, g = 9.81, mu_r = 0.1, v0 = 0.2;
   Json pts = Json::array({{{"position", {-0.1, 0.9999 * R}}, {"velocity", {v0, 0.0}}}});

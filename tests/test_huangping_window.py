@@ -48,7 +48,8 @@ class NearField(unittest.TestCase):
         full, near = hp.config(end=17.0), hp.config(end=17.0, river_end=400.0)
         bank = near["sets"]["walls"]["polylines"][0]["points"]
         self.assertEqual(bank[:2], full["sets"]["walls"]["polylines"][0]["points"][:2])
-        self.assertEqual([p[0] for p in bank[2:]], [400.0, 400.0])  # vertical, at 400 m
+        self.assertEqual(bank[2:], [[400.0, -130.0], [400.0, hp.NEAR_WALL_TOP]])  # vertical
+        self.assertEqual(near["sets"]["walls"]["polylines"][0]["solid_side"], "right")  # x > 400
         self.assertEqual(near["sets"]["fluid"]["blocks"][0]["max"][0], 401.0)
         self.assertLess(near["domain"]["max"][0], full["domain"]["max"][0])
         gauges = near["modules"]["probes"]["wave_gauges"]
@@ -66,6 +67,8 @@ class NearField(unittest.TestCase):
         self.assertIn("at least 353 m", str(e.exception))
         with self.assertRaises(SystemExit):
             hp.config(end=17.0, river_end=700.0)  # on the far bank, not the bed
+        with self.assertRaises(SystemExit):
+            hp.config(end=4.0, river_end=155.0)  # inside area A's reach
 
 
 if __name__ == "__main__":

@@ -81,9 +81,10 @@ def config(thickness=4.0, spacing=1.0, friction=0.38, end=48.0, far_slope=35.0, 
         # sqrt(g (h + a)) (37 m/s with a 10 m crest) comes back from the wall to area A's last
         # gauge (150 m) at release + (2 river_end - 150) / 37 s; the caller chooses river_end so
         # that this is after --end (check_river_end).
-        if not DEPTH / ta + 10 * spacing < river_end < WIDTH - DEPTH / tb:
-            raise SystemExit("--river-end %g m: must lie on the flat bed (%.0f to %.0f m)"
-                             % (river_end, DEPTH / ta, WIDTH - DEPTH / tb))
+        lo = max(DEPTH / ta + 10 * spacing, 160.0)  # beyond area A and the mid area's first gauge
+        if not lo < river_end < WIDTH - DEPTH / tb:
+            raise SystemExit("--river-end %g m: must lie on the flat bed beyond area A (%.0f to "
+                             "%.0f m)" % (river_end, lo, WIDTH - DEPTH / tb))
         bank[2:] = [[r(river_end), -DEPTH], [r(river_end), NEAR_WALL_TOP]]
         surface = river_end
     slide = [[0.0, 0.0], [r(top[0]), r(top[1])],
@@ -124,7 +125,10 @@ def config(thickness=4.0, spacing=1.0, friction=0.38, end=48.0, far_slope=35.0, 
             " Near-field scene: the river is cut at x = %g m by a vertical wall (no far bank, no "
             "area B, no run-up); a wave from the entry at the release, at the long-wave speed "
             "sqrt(g (h + 10 m)) = %.0f m/s, returns from the wall to x = 150 m at %.1f s, after "
-            "the end (%g s), so area A sees the full river's wave until then."
+            "the end (%g s), so area A sees the full river's wave until then. The weakly "
+            "compressible water's sound waves (c0 = 357 m/s) come back from the wall sooner, as "
+            "they come back from the far bank in the full river: they are the model's, not the "
+            "river's, and their reflections differ in round-off-sized ways (docs/huangping.md)."
             % (river_end, LONG_WAVE, echo, end))
     areas = [{"name": "A", "from": 5.0, "to": 150.0, "step": 5.0},
              {"name": "mid", "from": 155.0, "to": 595.0, "step": 5.0},
