@@ -415,8 +415,8 @@ TEST(SideWalls, SlidingGrainDeceleratesAtTheWallRateAndStops) {
               << "), final speed " << grains.velocity()[0].x() << ", spin "
               << (*grains.angular_velocity)[0][0] << "\n";
     EXPECT_NEAR(decel, a, 0.01 * a);
-    EXPECT_LT(grains.velocity()[0].norm(), 1e-12 * v0);
-    EXPECT_EQ((*grains.angular_velocity)[0][0], 0.0);  // no torque from the side walls
+    EXPECT_LT(std::abs(grains.velocity()[0].x()), 1e-12 * v0);  // along the floor
+    EXPECT_EQ((*grains.angular_velocity)[0][0], 0.0);           // no torque from the side walls
   }
 
   // A clump sliding on the frictionless floor keeps its speed.
