@@ -15,6 +15,8 @@ t = 3, 4, 5 m give alpha = 33.4, 47.2, 66.4 degrees (and exactly 600 particles a
   tools/huangping.py window RUN_DIR [--x0 600 --x1 740 --until 42]   maxima of a window of
                          the gauges (area B's incoming wave by default)
   tools/huangping.py plot RUN_DIR [--png docs/huangping_waves.png]
+  tools/huangping.py near RUN_DIR [RUN_DIR ...] [--labels ...] [--png docs/huangping_near_field.png]
+                         area A of several runs side by side (spacings, the near-field scene)
 
 Assumptions (also in the config's notes): both banks straight slopes (the slide side at alpha
 above and below the water, the far bank at --far-slope up to 80 m above the water), a flat bed
@@ -310,6 +312,48 @@ def plot(args):
     print("wrote", args.png)
 
 
+def near_field(args):
+    """Area A of several runs side by side: each gauge's highest crest, deepest trough and their
+    difference along x = 5-150 m to --until, and the elevation at --x against time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(2, 1, figsize=(9, 8))
+    labels = args.labels or [os.path.basename(os.path.normpath(r)) for r in args.runs]
+    if len(labels) != len(args.runs):
+        sys.exit("--labels: one per run (%d runs, %d labels)" % (len(args.runs), len(labels)))
+    for run, label in zip(args.runs, labels):
+        with open(os.path.join(run, "wave_gauges.csv")) as f:
+            rows = list(csv.reader(f))
+        head, data = rows[0], [d for d in rows[1:] if float(d[0]) <= args.until]
+        xs, hi, lo = [], [], []
+        for k, name in enumerate(head[1:], start=1):
+            x = float(name[len("eta_x"):-len("_m")])
+            vals = [float(d[k]) for d in data if d[k] != ""]
+            if 5.0 <= x <= 150.0 and vals:
+                xs.append(x), hi.append(max(vals)), lo.append(min(vals))
+        line, = ax[0].plot(xs, [a - b for a, b in zip(hi, lo)], label=label + ": crest to trough")
+        ax[0].plot(xs, hi, "--", color=line.get_color(), lw=0.8)
+        ax[0].plot(xs, lo, ":", color=line.get_color(), lw=0.8)
+        col = head.index("eta_x%.3f_m" % args.x)
+        pts = [(float(d[0]), float(d[col])) for d in data if d[col] != ""]
+        ax[1].plot([p[0] for p in pts], [p[1] for p in pts], color=line.get_color(), label=label)
+    ax[0].axhline(20.0, color="k", lw=0.6)
+    ax[0].text(6, 20.4, "observed: more than 20 m", fontsize=8)
+    ax[0].set_ylim(top=24.0)
+    ax[0].set_xlabel("x [m] (area A, the slide's entry at 0)")
+    ax[0].set_ylabel("[m]")
+    ax[0].set_title("area A to t = %g s: crest to trough (solid), highest crest (dashed), deepest "
+                    "trough (dotted)" % args.until, fontsize=9)
+    ax[0].legend(fontsize=7, loc="lower right")
+    ax[1].set_xlabel("t [s] (the slide is released at t = 2 s)")
+    ax[1].set_ylabel("elevation at x = %g m [m]" % args.x)
+    ax[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(args.png, dpi=110)
+    print("wrote", args.png)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -341,6 +385,12 @@ def main():
     g = sub.add_parser("plot")
     g.add_argument("run")
     g.add_argument("--png", default=os.path.join(ROOT, "docs", "huangping_waves.png"))
+    n = sub.add_parser("near")
+    n.add_argument("runs", nargs="+")
+    n.add_argument("--labels", nargs="+")
+    n.add_argument("--x", type=float, default=50.0)
+    n.add_argument("--until", type=float, default=17.0)
+    n.add_argument("--png", default=os.path.join(ROOT, "docs", "huangping_near_field.png"))
     a = p.parse_args()
     if a.cmd == "config":
         json.dump(config(a.thickness, a.spacing, a.friction, a.end, a.far_slope, a.release,
@@ -350,6 +400,8 @@ def main():
         run_case(a)
     elif a.cmd == "window":
         window(a)
+    elif a.cmd == "near":
+        near_field(a)
     else:
         plot(a)
 
