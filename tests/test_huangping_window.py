@@ -43,6 +43,25 @@ class Window(unittest.TestCase):
         self.assertEqual((w["amplitude_m"], w["height_m"]), (7.0, 10.0))
 
 
+class NearFieldChart(unittest.TestCase):
+    def test_draws_each_run_and_wants_one_label_per_run(self):
+        import argparse
+        with tempfile.TemporaryDirectory() as d:
+            run = os.path.join(d, "r")
+            os.makedirs(run)
+            with open(os.path.join(run, "wave_gauges.csv"), "w") as f:
+                f.write("time_s,eta_x50.000_m,eta_x100.000_m\n0.0,0.0,0.0\n1.0,2.0,1.0\n"
+                        "2.0,-1.0,\n")
+            png = os.path.join(d, "near.png")
+            args = argparse.Namespace(runs=[run, run], labels=["a", "b"], x=50.0, until=17.0,
+                                      png=png)
+            hp.near_field(args)
+            self.assertGreater(os.path.getsize(png), 1000)
+            args.labels = ["a"]
+            with self.assertRaises(SystemExit):
+                hp.near_field(args)
+
+
 class NearField(unittest.TestCase):
     def test_the_river_is_cut_by_a_vertical_wall(self):
         full, near = hp.config(end=17.0), hp.config(end=17.0, river_end=400.0)
