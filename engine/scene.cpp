@@ -23,6 +23,11 @@ const std::vector<SetName>& set_names() {
   return names;
 }
 
+double set_spacing(const Json& cfg, const std::string& set) {
+  const Json& s = cfg.at("sets").at(set);
+  return s.contains("spacing") ? s["spacing"].get<double>() : cfg.at("spacing").get<double>();
+}
+
 namespace {
 
 Json point(int dim, const std::string& doc, const std::string& unit = "m") {
@@ -33,8 +38,8 @@ Json set_schema(int dim, const SetName& set) {
   using schema::Property;
   Json velocity = schema::vector(dim, {.doc = "initial velocity", .unit = "m/s", .def = 0.0});
   Json block = schema::object(
-      "a box filled with particles on a lattice of pitch /spacing, the first half a spacing in "
-      "from min",
+      "a box filled with particles on a lattice of pitch /spacing (a solid set's own spacing "
+      "where it has one), the first half a spacing in from min",
       {{"min", point(dim, "lower corner"), true},
        {"max", point(dim, "upper corner"), true},
        {"velocity", velocity}});
@@ -50,12 +55,22 @@ Json set_schema(int dim, const SetName& set) {
         {"polygons",
          schema::array(
              schema::object(
-                 "2D only: a polygon filled with particles on a lattice of pitch /spacing aligned "
-                 "with its first edge (rows parallel to it, the first half a spacing inside it), "
+                 "2D only: a polygon filled with particles on a lattice of pitch /spacing (a "
+                 "solid set's own spacing where it has one) aligned with its first edge (rows "
+                 "parallel to it, the first half a spacing inside it), "
                  "e.g. a slide layer on a slope",
                  {{"points", schema::array(point(dim, "vertex"), "vertices, in order", 3), true},
                   {"velocity", velocity}}),
              "polygons filled with particles (2D)")});
+  if (set.kind == SetKind::Solid)
+    props.push_back(
+        {"spacing",
+         schema::number({.doc = "the lattice pitch of this set's particles, their diameter as "
+                                "DEM grains (default /spacing): grains coarser than the water's "
+                                "spacing, so that the water can be refined with the grains' "
+                                "size kept (a 2D grain is its spacing x spacing cell)",
+                         .unit = "m",
+                         .gt = 0.0})});
   if (set.kind == SetKind::Solid)
     props.push_back(
         {"rigid", schema::object("the whole set moves as one rigid body (a clump)",
@@ -294,7 +309,7 @@ void fill_set(ParticleSet<D>& set, const Json& cfg, const std::string& ptr, Scen
               const std::vector<Polyline>& polylines, const ParticleSet<D>* walls) {
   std::vector<Vec<D>> x, v;
   const Json& s = cfg.at(Json::json_pointer(ptr));
-  const double dx = sc.spacing;
+  const double dx = set_spacing(cfg, set.name());
   for (std::size_t b = 0; b < s["blocks"].size(); ++b) {
     const std::string bp = ptr + "/blocks/" + std::to_string(b);
     const std::size_t first = x.size();

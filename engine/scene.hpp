@@ -23,6 +23,9 @@ struct SetName {
 };
 const std::vector<SetName>& set_names();
 
+// The lattice pitch of a set's particles: its own /sets/NAME/spacing (solid sets) or /spacing.
+double set_spacing(const schema::Json& cfg, const std::string& set);
+
 // The JSON Schema of a scene in `dim` dimensions, with every registered module's parameters.
 schema::Json scene_schema(int dim, const Registry& registry);
 

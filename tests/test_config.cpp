@@ -126,6 +126,10 @@ INSTANTIATE_TEST_SUITE_P(
                 {"/sets/walls={\"density\":1000,\"polylines\":[{\"points\":[[0,0],[0,0],[1,1]]}]}"},
                 "/sets/walls/polylines/0/points/1",
                 "zero length"},
+        BadCase{"SpacingOfTheFluidSet",
+                {"/sets/fluid/spacing=0.1"},
+                "/sets/fluid/spacing",
+                "unknown key 'spacing'"},
         BadCase{"Vector2DInA3DScene", {"/dimension=3"}, "/domain/max", "an array of 3 numbers"}),
     [](const auto& info) { return info.param.name; });
 

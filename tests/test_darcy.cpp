@@ -248,22 +248,28 @@ TEST(DarcyErgun, PairReachesTheForchheimerTerminalSpeedAtAnyRate) {
 // Darcy's law in the pair form: v = K i / (eta S_F), S_F = sum_P V_P W_FP.
 struct Seepage {
   double worst = 0;  // max relative deviation from K i / (eta S) over the interior particles
-  double vx_mean = 0, s_mean = 0;
+  double vx_mean = 0, s_mean = 0, s_min = INFINITY, s_max = 0;
   std::string error;
 };
 
 // The seepage run with the drag parameters `darcy` and head gradient i; each interior fluid
-// particle's velocity against expected(S_F).
+// particle's velocity against expected(S_F). box_spacing > 0: the block's own, coarser lattice.
 Seepage seep_with(const Json& darcy, double i, double dt,
-                  const std::function<double(double)>& expected) {
+                  const std::function<double(double)>& expected, double box_spacing = 0) {
   const double dx = 0.01, dt_ref = 1e-4;
   Json doc = base_scene(dx, {-0.1, -0.1}, {0.5, 0.5}, 300 * dt_ref, dt);
   doc["kernel"] = "cubic_spline";  // its lattice sum S_F at h/dx = 1.3 is 1 within 1 % (below)
   doc["sets"]["box"] = {{"density", 2100.0},
                         {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.4, 0.4}}}}},
                         {"rigid", {{"translation", "none"}, {"rotation", false}}}};
-  doc["sets"]["fluid"] = {{"density", 1000.0},
-                          {"blocks", {{{"min", {0.1, 0.1}}, {"max", {0.2, 0.3}}}}}};
+  // On the coarser lattice the fluid block is shifted half its pitch, so that its particles sit
+  // both on the block's sites and halfway between them (where a kernel shorter than the block's
+  // pitch would read S_F 0.82 to 1.18).
+  const double shift = box_spacing > 0 ? 0.5 * dx : 0.0;
+  if (box_spacing > 0) doc["sets"]["box"]["spacing"] = box_spacing;
+  doc["sets"]["fluid"] = {
+      {"density", 1000.0},
+      {"blocks", {{{"min", {0.1 + shift, 0.1 + shift}}, {"max", {0.2 + shift, 0.3 + shift}}}}}};
   doc["modules"]["coupling"]["darcy"] = darcy;
   doc["modules"]["test"]["body_force"] = {{"acceleration", {g * i, g}}};
   const Registry& reg = registry();
@@ -284,6 +290,8 @@ Seepage seep_with(const Json& darcy, double i, double dt,
     out.worst = std::max(out.worst, (v - Vec<2>(expect, 0)).norm() / expect);
     out.vx_mean += v.x();
     out.s_mean += S[k];
+    out.s_min = std::min(out.s_min, S[k]);
+    out.s_max = std::max(out.s_max, S[k]);
     ++n;
   }
   out.vx_mean /= n;
@@ -381,6 +389,24 @@ TEST(DarcyStillWater, FixedPorousBlockMakesNoSpuriousFlow) {
 // water, which then seeps down through the block): in mid-water and resting on the floor (where
 // the kernel reaches into the wall and an SPH pressure-gradient sum over the fluid alone pushed it
 // into the floor). A dry block beside the wall, above the water, gets none.
+// A block on a lattice twice the water's pitch (/sets/box/spacing): the drag's kernel takes
+// h / dx of the coarser lattice, so the fluid inside sees the block's solid fraction as evenly as
+// on a shared lattice (with the water's h = 1.3 dx, less than the block's pitch, S_F would swing
+// between its particles), and every particle still seeps at Darcy's speed for its S_F.
+TEST(DarcyCoarseGrains, KernelSpansTheCoarserLatticeAndSeepageIsDarcys) {
+  const double i = 0.5, K = g * 1e-4 / 10.0;  // beta dt = 10
+  const Seepage a = seep_with(
+      {{"permeability", K}}, i, 1e-4, [&](double S) { return K * i / S; }, 0.02);
+  ASSERT_TRUE(a.error.empty()) << a.error;
+  std::printf(
+      "seepage through a block at twice the water's pitch: max deviation %.3g, S_F %.4f "
+      "(%.4f - %.4f)\n",
+      a.worst, a.s_mean, a.s_min, a.s_max);
+  EXPECT_LT(a.worst, 0.01);          // Darcy's law per particle, 1 % as on the shared lattice
+  EXPECT_NEAR(a.s_mean, 1.0, 0.01);  // the lattice sum of the coarser lattice
+  EXPECT_LT(a.s_max - a.s_min, 0.02);
+}
+
 TEST(DarcyBuoyancy, ErgunPushesOnTheGrainsOwnVolume) {
   Json doc = load_shipped("hydrostatic.json");
   doc["time"]["end"] = 0.4;
@@ -436,13 +462,15 @@ std::pair<Vec<D>, double> total_momentum(const Scene<D>& sc) {
 // A free coupled run (no walls): SPH water, loose grains and a spinning rigid box moving
 // through it. Total momentum less the gravity impulse is conserved to round-off. Also with the
 // box still out of the water (no pairs of its own while the grains have theirs).
-double momentum_error(bool box_in_water, Json* info_out) {
+// grain_spacing > 0: the grains on their own, coarser lattice (the drag in its own grid).
+double momentum_error(bool box_in_water, Json* info_out, double grain_spacing = 0) {
   Json doc = base_scene(0.01, {-0.5, -0.5}, {0.7, 0.5}, 0.02, 1e-3);
   doc["sets"]["fluid"] = {{"density", 1000.0},
                           {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.2, 0.2}}}}}};
   doc["sets"]["grains"] = {
       {"density", 2100.0},
       {"blocks", {{{"min", {-0.03, 0.03}}, {"max", {0.05, 0.09}}, {"velocity", {1.0, 0.0}}}}}};
+  if (grain_spacing > 0) doc["sets"]["grains"]["spacing"] = grain_spacing;
   const double x0 = box_in_water ? 0.12 : 0.35;
   doc["sets"]["box"] = {
       {"density", 816.0},
@@ -472,7 +500,8 @@ TEST(DarcyMomentum, FreeCoupledRunConservesMomentum) {
       info["max_iterations"].dump().c_str());
   EXPECT_GT(info["max_pair_rate_dt"].get<double>(), 2.0);  // beyond the explicit limit
   EXPECT_LT(worst, 1e-10);
-  EXPECT_LT(momentum_error(false, nullptr), 1e-10);  // a rigid body outside the water
+  EXPECT_LT(momentum_error(false, nullptr), 1e-10);       // a rigid body outside the water
+  EXPECT_LT(momentum_error(true, nullptr, 0.02), 1e-10);  // grains twice the water's pitch
 }
 
 // The exact rigid-body solve against conjugate gradients: a box moving through water, the
@@ -659,34 +688,38 @@ TEST(DarcyFloating, LowPermeabilityClumpFloatsAtItsArchimedesDraft) {
 }
 
 // The drag's sums run in (cell, id) order: memory reorders (and so resumes) do not change a bit.
+// Also with grains on a coarser lattice, whose drag bins into its own grid.
 TEST(DarcyDeterminism, ReorderIntervalDoesNotChangeResults) {
-  auto run = [](int interval) {
-    Json doc = base_scene(0.01, {-0.5, -0.5}, {0.7, 0.5}, 0.02, 1e-3);
-    doc["neighbours"] = {{"reorder_interval", interval}};
-    doc["sets"]["fluid"] = {{"density", 1000.0},
-                            {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.2, 0.2}}}}}};
-    doc["sets"]["grains"] = {
-        {"density", 2100.0},
-        {"blocks", {{{"min", {-0.03, 0.03}}, {"max", {0.05, 0.09}}, {"velocity", {1.0, 0.0}}}}}};
-    doc["sets"]["box"] = {
-        {"density", 816.0},
-        {"blocks", {{{"min", {0.12, 0.1}}, {"max", {0.24, 0.16}}, {"velocity", {-1.0, 0.5}}}}},
-        {"rigid", {{"translation", "free"}, {"rotation", true}}}};
-    doc["modules"]["sph"]["wcsph"] = Json::object();
-    doc["modules"]["coupling"]["darcy"] = {{"permeability", 1e-4}};
-    const Registry& reg = registry();
-    Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
-    sim.run();
-    std::map<std::pair<std::string, Id>, Vec<2>> v;
-    for (const auto& s : sim.scene().sets)
-      for (std::size_t i = 0; i < s->size(); ++i)
-        v[{s->name(), s->id()[i]}] = s->velocity()[i];
-    return v;
-  };
-  const auto a = run(1), b = run(1000);
-  ASSERT_EQ(a.size(), b.size());
-  for (const auto& [key, v] : a)
-    ASSERT_EQ(v, b.at(key)) << key.first << " " << key.second;
+  for (const double grain_spacing : {0.0, 0.02}) {
+    auto run = [grain_spacing](int interval) {
+      Json doc = base_scene(0.01, {-0.5, -0.5}, {0.7, 0.5}, 0.02, 1e-3);
+      doc["neighbours"] = {{"reorder_interval", interval}};
+      doc["sets"]["fluid"] = {{"density", 1000.0},
+                              {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.2, 0.2}}}}}};
+      doc["sets"]["grains"] = {
+          {"density", 2100.0},
+          {"blocks", {{{"min", {-0.03, 0.03}}, {"max", {0.05, 0.09}}, {"velocity", {1.0, 0.0}}}}}};
+      if (grain_spacing > 0) doc["sets"]["grains"]["spacing"] = grain_spacing;
+      doc["sets"]["box"] = {
+          {"density", 816.0},
+          {"blocks", {{{"min", {0.12, 0.1}}, {"max", {0.24, 0.16}}, {"velocity", {-1.0, 0.5}}}}},
+          {"rigid", {{"translation", "free"}, {"rotation", true}}}};
+      doc["modules"]["sph"]["wcsph"] = Json::object();
+      doc["modules"]["coupling"]["darcy"] = {{"permeability", 1e-4}};
+      const Registry& reg = registry();
+      Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+      sim.run();
+      std::map<std::pair<std::string, Id>, Vec<2>> v;
+      for (const auto& s : sim.scene().sets)
+        for (std::size_t i = 0; i < s->size(); ++i)
+          v[{s->name(), s->id()[i]}] = s->velocity()[i];
+      return v;
+    };
+    const auto a = run(1), b = run(1000);
+    ASSERT_EQ(a.size(), b.size());
+    for (const auto& [key, v] : a)
+      ASSERT_EQ(v, b.at(key)) << key.first << " " << key.second << " grains at " << grain_spacing;
+  }
 }
 }  // namespace
 }  // namespace upm::test

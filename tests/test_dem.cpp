@@ -15,11 +15,14 @@ using schema::Json;
 
 struct Impact {
   double delta_max = 0, f_max = 0, contact_time = 0, rebound = 0;
+  double momentum = 0, momentum_scale = 1;  // two unequal spheres: the total after, a scale
 };
 
 // One sphere (or two) in 3D, no gravity; `wall`: a rigid floor at z = 0 under the first sphere.
+// R2 > 0: the second sphere has radius R2, in its own set ("slide", its own /sets/slide/spacing),
+// and the two approach with zero total momentum.
 Impact run_impact(double E, double nu, double rho, double R, double speed, bool wall,
-                  double restitution) {
+                  double restitution, double R2 = 0) {
   const double gap = 0.02 * R;
   Json doc = {{"dimension", 3},
               {"spacing", 2 * R},
@@ -45,6 +48,21 @@ Impact run_impact(double E, double nu, double rho, double R, double speed, bool 
     doc["modules"]["dem"]["hertz_mindlin"]["interactions"].push_back(
         {{"sets", {"grains", "walls"}}, {"friction", 0.0}, {"restitution", restitution}});
     travel = gap / speed;
+  } else if (R2 > 0) {
+    const double w1 = std::pow(R2, 3) / (std::pow(R, 3) + std::pow(R2, 3));  // m2 / (m1 + m2)
+    points.push_back({{"position", {-R - gap, 0.0, 0.0}}, {"velocity", {w1 * speed, 0.0, 0.0}}});
+    doc["sets"]["slide"] = {
+        {"density", rho},
+        {"spacing", 2 * R2},
+        {"points",
+         {{{"position", {R2 + gap, 0.0, 0.0}}, {"velocity", {(w1 - 1) * speed, 0.0, 0.0}}}}}};
+    doc["modules"]["dem"]["hertz_mindlin"]["materials"]["slide"] = {
+        {"youngs_modulus", E}, {"poisson", nu}, {"mass", "sphere"}};
+    doc["modules"]["dem"]["hertz_mindlin"]["interactions"].push_back(
+        {{"sets", {"grains", "slide"}}, {"friction", 0.0}, {"restitution", restitution}});
+    doc["modules"]["dem"]["hertz_mindlin"]["interactions"].push_back(
+        {{"sets", {"slide", "slide"}}, {"friction", 0.0}, {"restitution", restitution}});
+    travel = 2 * gap / speed;
   } else {
     points.push_back({{"position", {-R - gap, 0.0, 0.0}}, {"velocity", {approach, 0.0, 0.0}}});
     points.push_back({{"position", {R + gap, 0.0, 0.0}}, {"velocity", {-approach, 0.0, 0.0}}});
@@ -55,9 +73,10 @@ Impact run_impact(double E, double nu, double rho, double R, double speed, bool 
   doc["sets"]["grains"] = {{"density", rho}, {"points", points}};
   // End well after the contact: closed-form t_c plus the approach, twice over.
   const double m = rho * std::numbers::pi / 6 * std::pow(2 * R, 3);
-  const double m_star = wall ? m : 0.5 * m;
+  const double m2 = rho * std::numbers::pi / 6 * std::pow(2 * (R2 > 0 ? R2 : R), 3);
+  const double m_star = wall ? m : m * m2 / (m + m2);
   const double E_star = wall ? E / (1 - nu * nu) : E / (2 * (1 - nu * nu));
-  const double R_star = wall ? R : 0.5 * R;
+  const double R_star = wall ? R : R * (R2 > 0 ? R2 : R) / (R + (R2 > 0 ? R2 : R));
   const double tc = 2.868 * std::pow(m_star * m_star / (R_star * E_star * E_star * speed), 0.2);
   doc["time"] = {{"end", 2 * (travel + tc)}, {"cfl", 0.004}, {"dt_max", tc / 2000}};
 
@@ -71,6 +90,8 @@ Impact run_impact(double E, double nu, double rho, double R, double speed, bool 
     std::size_t k = 0;
     if (wall) {
       delta = R - g.position()[0].z();
+    } else if (R2 > 0) {
+      delta = R + R2 - (sc.find("slide")->position()[0] - g.position()[0]).norm();
     } else {
       delta = 2 * R - (g.position()[1] - g.position()[0]).norm();
       k = g.position()[0].x() < g.position()[1].x() ? 0 : 1;
@@ -88,8 +109,15 @@ Impact run_impact(double E, double nu, double rho, double R, double speed, bool 
   sim.run();
   const auto& g = *sim.scene().find("grains");
   out.contact_time = t_out - t_in;
-  out.rebound =
-      wall ? g.velocity()[0].z() / speed : (g.velocity()[1].x() - g.velocity()[0].x()) / speed;
+  if (R2 > 0) {
+    const auto& s = *sim.scene().find("slide");
+    out.rebound = (s.velocity()[0].x() - g.velocity()[0].x()) / speed;
+    out.momentum = g.mass()[0] * g.velocity()[0].x() + s.mass()[0] * s.velocity()[0].x();
+    out.momentum_scale = g.mass()[0] * speed;
+  } else {
+    out.rebound =
+        wall ? g.velocity()[0].z() / speed : (g.velocity()[1].x() - g.velocity()[0].x()) / speed;
+  }
   return out;
 }
 
@@ -122,6 +150,35 @@ TEST(ChungOoi, Test3RestitutionEqualsInput) {
                 << "\n";
       EXPECT_NEAR(r.rebound, e, 0.01 * e) << "E " << mat[0] << " e " << e;
     }
+}
+
+// Spheres of unequal size (each set its own spacing): Hertz's law with the reduced radius R* =
+// R1 R2 / (R1 + R2) and mass m* gives the closed-form contact time, and the restitution holds.
+TEST(UnequalSpheres, ContactTimeFollowsTheReducedRadiusAndRestitutionHolds) {
+  const double E = 7e10, nu = 0.3, rho = 2700, R = 0.005, v = 1.0;
+  for (const double ratio : {2.0, 4.0}) {
+    const double R2 = ratio * R;
+    const double m1 = rho * std::numbers::pi / 6 * std::pow(2 * R, 3);
+    const double m2 = rho * std::numbers::pi / 6 * std::pow(2 * R2, 3);
+    const double m_star = m1 * m2 / (m1 + m2), R_star = R * R2 / (R + R2);
+    const double E_star = E / (2 * (1 - nu * nu));
+    const double tc = 2.868 * std::pow(m_star * m_star / (R_star * E_star * E_star * v), 0.2);
+    const double delta = std::pow(15 * m_star * v * v / (16 * E_star * std::sqrt(R_star)), 0.4);
+    for (const double e : {1.0, 0.5}) {
+      SCOPED_TRACE("R2 / R1 = " + std::to_string(ratio) + ", e = " + std::to_string(e));
+      const Impact r = run_impact(E, nu, rho, R, v, false, e, R2);
+      std::cout << "unequal spheres R2/R1 " << ratio << " e " << e << ": t_c "
+                << r.contact_time * 1e6 << " us (Hertz " << tc * 1e6 << "), delta_max "
+                << r.delta_max * 1e6 << " um (" << delta * 1e6 << "), rebound " << r.rebound
+                << "\n";
+      if (e == 1.0) {
+        EXPECT_NEAR(r.contact_time, tc, 0.02 * tc);     // 2 %, as Chung & Ooi's
+        EXPECT_NEAR(r.delta_max, delta, 0.01 * delta);  // 1 %
+      }
+      EXPECT_NEAR(r.rebound, e, 0.01 * e);
+      EXPECT_NEAR(r.momentum, 0.0, 1e-12 * r.momentum_scale);  // pair forces: round-off
+    }
+  }
 }
 
 TEST(Restitution, CalibrationInvertsTheClippedLaw) {
@@ -182,6 +239,30 @@ std::unique_ptr<Simulation<D>> make_sim(const Json& doc) {
   const Registry& reg = modules::registry();
   return std::make_unique<Simulation<D>>(build_scene<D>(resolve_config(doc, reg), reg),
                                          RunOptions{});
+}
+
+// A set on its own, coarser lattice (/sets/grains/spacing twice /spacing): its particles are its
+// pitch's cells (mass rho d^2 in 2D) and contact as grains of that diameter, each other at d and
+// the floor at d / 2; a 2 x 4 stack on the floor comes to rest at those heights.
+TEST(UnequalSpheres, CoarserSetFillsAtItsPitchAndRestsAtItsRadius) {
+  const double R = 0.005, d = 4 * R;  // the scene's spacing 2 R, the grains' d
+  Json doc = grain_scene(2, R, 0.3, 0.5, Json::array(), 0.3, -9.81);
+  erase_key(doc["sets"]["grains"], "points");
+  doc["sets"]["grains"]["spacing"] = d;
+  doc["sets"]["grains"]["blocks"] = {{{"min", {-2 * d, 0.001}}, {"max", {2 * d, 0.001 + 2 * d}}}};
+  auto sim = make_sim<2>(doc);
+  const auto& g = *sim->scene().find("grains");
+  ASSERT_EQ(g.size(), 8u);
+  for (std::size_t i = 0; i < g.size(); ++i)
+    EXPECT_DOUBLE_EQ(g.mass()[i], 2500.0 * d * d);
+  sim->run();
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const double z = g.position()[i].y();
+    const double expect = z < d ? 0.5 * d : 1.5 * d;  // on the floor, or on a grain
+    // The Hertz overlaps under this load are about 1e-3 of the radius.
+    EXPECT_NEAR(z, expect, 0.01 * 0.5 * d) << "grain " << g.id()[i];
+    EXPECT_LT(g.velocity()[i].norm(), 1e-3);
+  }
 }
 
 // The scene is refused with a ConfigError that names the pointer.

@@ -143,7 +143,14 @@ Darcy<D>::Darcy(const Json& p, const Json& scene) {
   direct_ = p["solver"] == "direct";
   tol_ = p["tolerance"].get<double>();
   max_iter_ = p["max_iterations"].get<int>();
-  h_ = scene["spacing"].get<double>() * scene["h_over_dx"].get<double>();
+  // The drag's kernel resolves the coarser of the water and the grains: h / dx of the largest
+  // spacing among the fluid and the solid sets (a solid set may have its own, coarser pitch).
+  double coarsest = scene["spacing"].get<double>();
+  for (const auto& s : set_names())
+    if (s.kind == SetKind::Solid && scene["sets"].contains(s.name))
+      coarsest = std::max(coarsest, set_spacing(scene, s.name));
+  h_ = coarsest * scene["h_over_dx"].get<double>();
+  own_grid_ = coarsest > scene["spacing"].get<double>();
   double g = 0;
   for (int d = 0; d < D; ++d)
     g += std::pow(scene["gravity"][d].get<double>(), 2);
@@ -199,6 +206,20 @@ void Darcy<D>::setup(Scene<D>& sc) {
     S.spin = S.rigid && s->rigid.rotate;
     solids_.push_back(std::move(S));
   }
+  if (own_grid_) {
+    grid_.setup(sc.domain_lo, sc.domain_hi, 2.0 * h_);
+    solid_bins_.resize(solids_.size());
+  }
+}
+
+template <int D>
+const typename Darcy<D>::Binned& Darcy<D>::cells(const Scene<D>& sc,
+                                                 const ParticleSet<D>& set) const {
+  if (!own_grid_) return sc.cells(set);
+  if (&set == fluid_) return fluid_bins_;
+  for (std::size_t k = 0; k < solids_.size(); ++k)
+    if (solids_[k].set == &set) return solid_bins_[k];
+  return wall_bins_;
 }
 
 template <int D>
@@ -218,17 +239,18 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
   const double rc = 2.0 * h_;
   f_start_.assign(n + 1, 0);
   // Only fluid particles in cells next to a solid can have pairs: the others skip both scans.
-  near_solid_.assign(sc.grid.cell_count(), 0);
+  const NeighbourGrid<D>& G = grid(sc);
+  near_solid_.assign(G.cell_count(), 0);
   for (const auto& S : solids_)
-    sc.grid.mark_neighbourhoods(sc.cells(*S.set), near_solid_);
-  const auto& fcell = sc.cells(*fluid_).cell;
+    G.mark_neighbourhoods(cells(sc, *S.set), near_solid_);
+  const auto& fcell = cells(sc, *fluid_).cell;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       if (!near_solid_[fcell[i]]) continue;  // f_start_[i + 1] stays 0
       Index count = 0;
       for (const auto& S : solids_)
-        sc.grid.for_each_neighbour(x[i], sc.cells(*S.set), S.set->position(), rc,
-                                   [&](Index, const V&, double) { ++count; });
+        G.for_each_neighbour(x[i], cells(sc, *S.set), S.set->position(), rc,
+                             [&](Index, const V&, double) { ++count; });
       f_start_[i + 1] = count;
     }
   });
@@ -255,8 +277,8 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
         const auto& ms = s.mass();
         const auto& rho = s.density();
         const auto& vs_rate = implicit_ ? *solids_[k].v_prev : s.velocity();
-        sc.grid.for_each_neighbour(
-            x[i], sc.cells(s), s.position(), rc, [&](Index j, const V&, double r2) {
+        G.for_each_neighbour(
+            x[i], cells(sc, s), s.position(), rc, [&](Index j, const V&, double r2) {
               const double vol = ms[j] / rho[j];
               const double w = W.W(std::sqrt(r2));
               const double rate =
@@ -272,7 +294,7 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
   // Canonical orders, (cell, id) from the neighbour grid, so that no sum depends on the memory
   // order of the particles (which reorders and resumes change).
   f_coupled_.clear();
-  for (const Index i : sc.cells(*fluid_).sorted)
+  for (const Index i : cells(sc, *fluid_).sorted)
     if (f_start_[i + 1] > f_start_[i]) f_coupled_.push_back(i);
   // The transpose, per solid set: each solid particle's pairs in canonical fluid order.
   for (std::uint32_t k = 0; k < solids_.size(); ++k) {
@@ -292,7 +314,7 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
     S.coupled.clear();
     S.body_pairs.clear();
     S.c_total = 0;
-    for (const Index j : sc.cells(*S.set).sorted) {
+    for (const Index j : cells(sc, *S.set).sorted) {
       if (S.start[j + 1] == S.start[j]) continue;
       S.coupled.push_back(j);
       for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
@@ -403,11 +425,11 @@ void Darcy<D>::buoyancy(Scene<D>& sc, const Kernel& W) {
             }
             if (!(fluid > 0)) continue;
             if (walls)
-              sc.grid.for_each_neighbour(xs[j], sc.cells(*walls), walls->position(), support,
-                                         [&](Index wl, const V&, double r2) {
-                                           wall += walls->mass()[wl] / walls->density()[wl] *
-                                                   W.W(std::sqrt(r2));
-                                         });
+              grid(sc).for_each_neighbour(xs[j], cells(sc, *walls), walls->position(), support,
+                                          [&](Index wl, const V&, double r2) {
+                                            wall += walls->mass()[wl] / walls->density()[wl] *
+                                                    W.W(std::sqrt(r2));
+                                          });
             const double phi = std::min(1.0, fluid / std::max(1.0 - wall, 1e-12));
             const double vol = solid_share_ * ms[j] / rhos[j];
             (*S.acc)[j] += (vol * rho_fluid_ * phi / ms[j]) * (acc / fluid - sc.gravity);
@@ -418,6 +440,14 @@ void Darcy<D>::buoyancy(Scene<D>& sc, const Kernel& W) {
 
 template <int D>
 void Darcy<D>::compute(Scene<D>& sc) {
+  if (own_grid_) {  // the scene has binned every set already: no particle is outside the grid
+    grid_.bin(fluid_->position(), fluid_->id(), fluid_bins_);
+    for (std::size_t k = 0; k < solids_.size(); ++k)
+      grid_.bin(solids_[k].set->position(), solids_[k].set->id(), solid_bins_[k]);
+    if (buoyancy_)
+      if (ParticleSet<D>* walls = sc.find("walls"))
+        grid_.bin(walls->position(), walls->id(), wall_bins_);
+  }
   with_kernel<D>(kernel_, h_, [&](const auto& kernel) { build_pairs(sc, kernel); });
   if (!implicit_) std::fill(fluid_acc_->begin(), fluid_acc_->end(), V::Zero());  // explicit drag
   if (!implicit_ || buoyancy_)

@@ -81,6 +81,7 @@
 
 #include "engine/kernels.hpp"
 #include "engine/module.hpp"
+#include "engine/neighbour_grid.hpp"
 #include "engine/particles.hpp"
 
 namespace upm::coupling {
@@ -94,7 +95,9 @@ class Darcy final : public Module<D> {
   Darcy(const schema::Json& params, const schema::Json& scene);
 
   std::string key() const override { return "coupling/darcy"; }
-  double interaction_radius() const override { return 2.0 * h_; }
+  // With grains coarser than the water the drag binds into its own, coarser grid (grid_), so the
+  // scene's stays at the water's kernel.
+  double interaction_radius() const override { return own_grid_ ? 0.0 : 2.0 * h_; }
   void setup(Scene<D>& sc) override;
   void compute(Scene<D>& sc) override;
   std::vector<std::string> writes() const override;
@@ -150,6 +153,9 @@ class Darcy final : public Module<D> {
     Eigen::Matrix<double, R::RowsAtCompileTime, R::RowsAtCompileTime> inertia;  // world frame
   };
 
+  using Binned = typename NeighbourGrid<D>::Binned;
+  const NeighbourGrid<D>& grid(const Scene<D>& sc) const { return own_grid_ ? grid_ : sc.grid; }
+  const Binned& cells(const Scene<D>& sc, const ParticleSet<D>& set) const;
   template <class Kernel>
   void build_pairs(Scene<D>& sc, const Kernel& kernel);
   void explicit_forces(double dt);
@@ -178,6 +184,12 @@ class Darcy final : public Module<D> {
   bool implicit_ = true, buoyancy_ = false;
   KernelKind kernel_ = KernelKind::WendlandC2;
   double h_;
+  // The drag's own grid (cells 2 h_), where h_ is longer than the water's kernel, and its bins
+  // of the fluid, the walls and the solids, rebuilt at each evaluation.
+  bool own_grid_ = false;
+  NeighbourGrid<D> grid_;
+  Binned fluid_bins_, wall_bins_;
+  std::vector<Binned> solid_bins_;  // parallel to solids_
   // Handles.
   ParticleSet<D>* fluid_ = nullptr;
   std::vector<V>* fluid_acc_ = nullptr;

@@ -186,9 +186,6 @@ Json HertzMindlin<D>::parameters(int) {
 
 template <int D>
 HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) {
-  dx_ = scene["spacing"].get<double>();
-  radius_ = 0.5 * dx_;
-  thickness_ = D == 2 ? dx_ : 1.0;
   max_overlap_ = p["max_overlap"].get<double>();
   release_time_ = p["release_time"].get<double>();
   settling_damping_ = p["settling_damping"].get<double>();
@@ -198,11 +195,8 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) {
       throw ConfigError(std::string(kPtr) + "/side_walls",
                         "side walls are for 2D scenes (a 3D scene has its own walls)");
     const Json& sw = p["side_walls"];
-    side_wall_rate_ = sw["friction"].get<double>() * sw["stress_ratio"].get<double>() * radius_ /
-                      sw["width"].get<double>();
-    if (sw["width"].get<double>() < dx_)
-      throw ConfigError(std::string(kPtr) + "/side_walls/width",
-                        "narrower than one grain (the spacing, " + std::to_string(dx_) + " m)");
+    side_wall_rate_ =
+        sw["friction"].get<double>() * sw["stress_ratio"].get<double>() / sw["width"].get<double>();
   }
   if (settling_damping_ > 0 && release_time_ <= 0)
     throw ConfigError(std::string(kPtr) + "/settling_damping",
@@ -213,9 +207,15 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) {
         throw ConfigError(std::string(kPtr) + "/materials/" + s.name,
                           std::string("set '") + s.name + "' needs a material");
       solid_names_.push_back(s.name);
+      spacing_.push_back(set_spacing(scene, s.name));
+      dx_max_ = std::max(dx_max_, spacing_.back());
     }
   if (solid_names_.empty())
     throw ConfigError(kPtr, "no solid particle set (slide, box, grains) for the DEM");
+  if (p.contains("side_walls") && p["side_walls"]["width"].get<double>() < dx_max_)
+    throw ConfigError(
+        std::string(kPtr) + "/side_walls/width",
+        "narrower than one grain (the largest solid spacing, " + std::to_string(dx_max_) + " m)");
   if (side_wall_rate_ > 0 &&
       std::all_of(solid_names_.begin(), solid_names_.end(),
                   [&](const std::string& n) { return scene["sets"][n].contains("rigid"); }))
@@ -362,11 +362,12 @@ double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s, std::size_t materi
   const auto& m = s.mass();
   const std::size_t n = s.size();
   if (n == 0) return 1.0;
+  const double dx = spacing_[material], radius = 0.5 * dx;
   std::set<std::array<long, D>> sites;
   auto site = [&](const V& p) {  // lattice site relative to the first particle (any origin)
     std::array<long, D> c;
     for (int d = 0; d < D; ++d)
-      c[d] = std::lround((p[d] - x[0][d]) / dx_);
+      c[d] = std::lround((p[d] - x[0][d]) / dx);
     return c;
   };
   for (std::size_t i = 0; i < n; ++i)
@@ -399,7 +400,7 @@ double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s, std::size_t materi
   bool lattice = sites.size() == n;
   for (std::size_t i = 0; i < n && lattice; ++i)
     for (int d = 0; d < D; ++d) {
-      const double k = (x[i][d] - x[0][d]) / dx_;
+      const double k = (x[i][d] - x[0][d]) / dx;
       lattice = lattice && std::abs(k - std::round(k)) < 1e-6;
     }
   if (!s.rigid.rotate && !other_solid && lattice) {
@@ -424,7 +425,7 @@ double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s, std::size_t materi
       if (axis >= 0 && !s.rigid.translate[axis]) {
         bool overlaps = false;
         for (std::size_t i = 0; i < n && !overlaps; ++i)
-          overlaps = std::abs((x[i] - p).dot(nrm)) < radius_ * (1 - 1e-6);
+          overlaps = std::abs((x[i] - p).dot(nrm)) < radius * (1 - 1e-6);
         if (!overlaps) return;
       }
       const double count =
@@ -462,7 +463,7 @@ double HertzMindlin<D>::rigid_factor(const ParticleSet<D>& s, std::size_t materi
     for (std::size_t i = 0; i < n; ++i) {
       const V r = x[i] - X;
       r2 = std::max(r2, r.squaredNorm());
-      const double own = 0.4 * m[i] * radius_ * radius_;
+      const double own = 0.4 * m[i] * radius * radius;
       if constexpr (D == 2) {
         I(0, 0) += m[i] * r.squaredNorm() + own;
       } else {
@@ -491,7 +492,9 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     s->add_rotation();
     ss.contacts = &s->template add<ContactList<D>>("contacts", false);
     auto& inertia = s->template add<double>("inertia", false);  // (2/5) m r^2, for rigid bodies
-    ss.mass_factor = thickness_;
+    ss.radius = 0.5 * spacing_[k];
+    const double radius = ss.radius;
+    ss.mass_factor = D == 2 ? spacing_[k] : 1.0;
     if (D == 3 && ss.material.sphere_mass)
       for (std::size_t i = 0; i < s->size(); ++i)
         s->mass()[i] *= std::numbers::pi / 6.0;
@@ -499,10 +502,10 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     double rho_eff = 0;
     for (std::size_t i = 0; i < s->size(); ++i)
       rho_eff = std::max(rho_eff, s->mass()[i] * ss.mass_factor /
-                                      (4.0 / 3.0 * std::numbers::pi * std::pow(radius_, 3)));
+                                      (4.0 / 3.0 * std::numbers::pi * std::pow(radius, 3)));
     for (std::size_t i = 0; i < s->size(); ++i)
-      inertia[i] = 0.4 * s->mass()[i] * radius_ * radius_;
-    ss.t_rayleigh = std::numbers::pi * radius_ * std::sqrt(rho_eff / ss.material.G) /
+      inertia[i] = 0.4 * s->mass()[i] * radius * radius;
+    ss.t_rayleigh = std::numbers::pi * radius * std::sqrt(rho_eff / ss.material.G) /
                     (0.1631 * ss.material.nu + 0.8766);
     if (s->rigid.enabled) ss.t_rayleigh *= rigid_factor(*s, k);
     if (substeps_ != 1) {
@@ -516,7 +519,7 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     }
     solids_.push_back(std::move(ss));
   }
-  reach_ = sc.grid.cell_size() - 2 * radius_;
+  reach_ = sc.grid.cell_size() - dx_max_;
   if (substeps_ != 1) sc.fast_forces = [this, &sc](double h, double t) { evaluate(sc, h, t); };
   if (substeps_ > 1) sc.substeps = substeps_;
   if (substeps_ == 0) {  // as many as the step needs: h <= cfl t_R and h <= 1 / settling rate
@@ -566,8 +569,6 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
     sc.ensure_binned(A.scene_index);
   const bool before_release = now < release_time_;
   const bool settling = before_release && settling_damping_ > 0;
-  const double r = radius_;
-  const double inertia_factor = 0.4 * r * r;  // I = (2/5) m r^2
   std::atomic<long long> contacts{0};
   std::atomic<bool> overlap{false};
   std::atomic<int> most_found{0};  // the most contacts one particle has this evaluation
@@ -589,6 +590,8 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
     A.deepest_key.resize(n);
     A.found.resize(n);
     const std::size_t wall_mat = n_mat_ - 1;
+    const double r = A.radius;
+    const double inertia_factor = 0.4 * r * r;  // I = (2/5) m r^2
 
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& rg) {
       long long local_contacts = 0;
@@ -683,16 +686,19 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
           const auto& idb = sb.id();
           const PairLaw& lw = law(a, b);
           if (a == b && sa.rigid.enabled) continue;  // a clump does not touch itself
+          // Spheres of radii r and r_b: in contact within r + r_b, R* = r r_b / (r + r_b); the
+          // contact point lies r from i's centre and r_b from j's.
+          const double rb = B.radius, range = r + rb, r_star = r * rb / range;
           sc.grid.for_each_neighbour(
-              x[i], sc.binned[B.scene_index], xb, 2 * r, [&](Index j, const V& d, double r2) {
+              x[i], sc.binned[B.scene_index], xb, range, [&](Index j, const V& d, double r2) {
                 if (a == b && j == i) return;
                 const double dist = std::sqrt(r2);
                 if (dist == 0) return;
                 const V nrm = d / dist;
-                const V vc = v[i] - vb[j] - r * spin_cross_n(w[i] + wb[j], nrm);
+                const V vc = v[i] - vb[j] - spin_cross_n(r * w[i] + rb * wb[j], nrm);
                 const double mj = mb[j] * B.mass_factor;
                 const std::int64_t key = (static_cast<std::int64_t>(B.scene_index) << 40) | idb[j];
-                contact(key, nrm, 2 * r - dist, vc, mi * mj / (mi + mj), 0.5 * r, lw, 0.5,
+                contact(key, nrm, range - dist, vc, mi * mj / (mi + mj), r_star, lw, 0.5,
                         w[i] - wb[j]);
               });
         }
@@ -751,7 +757,7 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
           // capped so that it alone never reverses the velocity within this (sub-)step.
           const double speed = v[i].norm();
           if (speed > 0) {
-            const double decel = side_wall_rate_ * fn_sum / mi;
+            const double decel = side_wall_rate_ * r * fn_sum / mi;
             acc[i] -= std::min(decel, speed / std::max(dt, 1e-300)) / speed * v[i];
           }
         }
@@ -759,7 +765,7 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
           acc[i] -= settling_damping_ * v[i];
           alpha[i] -= settling_damping_ * w[i];
         }
-        A.elastic[i] = elastic / thickness_;
+        A.elastic[i] = elastic / A.mass_factor;
         A.deepest[i] = deepest;
         A.deepest_key[i] = deepest_key;
         A.found[i] = found;
@@ -809,16 +815,17 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
   }
   if (overlap) {
     // Name the deepest pair.
-    double worst = 0;
+    double worst = 0, worst_r = 1;
     Id who = -1;
     std::int64_t key = 0;
     std::string set;
     for (const auto& A : solids_)
       for (std::size_t i = 0; i < A.set->size(); ++i)
-        if (A.deepest[i] > worst)
-          worst = A.deepest[i], who = A.set->id()[i], key = A.deepest_key[i], set = A.set->name();
+        if (A.deepest[i] / A.radius > worst / worst_r)
+          worst = A.deepest[i], worst_r = A.radius, who = A.set->id()[i], key = A.deepest_key[i],
+          set = A.set->name();
     std::ostringstream os;
-    os << "contact overlap " << worst / radius_ << " r with ";
+    os << "contact overlap " << worst / worst_r << " r with ";
     if (key >= 0)
       os << "particle " << (key & ((std::int64_t{1} << 40) - 1)) << " of set "
          << sc.sets[static_cast<std::size_t>(key >> 40)]->name();
@@ -861,7 +868,7 @@ double HertzMindlin<D>::stored_energy(const Scene<D>&) const {
   for (const auto& A : solids_) {
     const auto& w = *A.set->angular_velocity;
     const auto& m = A.set->mass();
-    const double I = 0.4 * radius_ * radius_;
+    const double I = 0.4 * A.radius * A.radius;
     e += deterministic_sum(A.set->size(), [&](std::size_t i) {
       const double el = i < A.elastic.size() ? A.elastic[i] : 0.0;
       return 0.5 * I * m[i] * w[i].squaredNorm() + el;
@@ -888,7 +895,11 @@ Json HertzMindlin<D>::info() const {
   double tr = INFINITY;
   for (const auto& A : solids_)
     tr = std::min(tr, A.t_rayleigh);
-  return {{"radius_m", radius_},
+  Json radii = Json::object();
+  for (const auto& A : solids_)
+    radii[A.set->name()] = A.radius;
+  return {{"radius_m", 0.5 * dx_max_},
+          {"radii_m", radii},
           {"rayleigh_time_s", tr},
           {"substeps", substeps_},
           {"side_wall_rate", side_wall_rate_},

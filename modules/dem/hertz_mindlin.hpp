@@ -99,7 +99,7 @@ class HertzMindlin final : public Module<D> {
   HertzMindlin(const schema::Json& params, const schema::Json& scene);
 
   std::string key() const override { return "dem/hertz_mindlin"; }
-  double interaction_radius() const override { return dx_; }
+  double interaction_radius() const override { return dx_max_; }  // 2 r of the largest
   void setup(Scene<D>& sc) override;
   void compute(Scene<D>& sc) override;
   std::vector<std::string> writes() const override;
@@ -132,7 +132,9 @@ class HertzMindlin final : public Module<D> {
     std::vector<double> deepest;       // each particle's deepest overlap, and with whom
     std::vector<std::int64_t> deepest_key;
     std::vector<int> found;  // each particle's contacts this evaluation
-    double mass_factor;      // mass used by the contact law / stored mass (dx in 2D, 1 in 3D)
+    double radius;           // half the set's spacing
+    double mass_factor;      // mass used by the contact law / stored mass (its spacing in 2D,
+                             // 1 in 3D)
     double t_rayleigh;
   };
   const PairLaw& law(std::size_t a, std::size_t b) const { return laws_[a * n_mat_ + b]; }
@@ -140,9 +142,10 @@ class HertzMindlin final : public Module<D> {
   void evaluate(Scene<D>& sc, double dt, double now);
 
   std::vector<Material> materials_;  // the solid sets in solid_names_ order, then the walls
-  double dx_, radius_, max_overlap_, thickness_, release_time_ = 0;
+  std::vector<double> spacing_;      // each solid set's lattice pitch, its grains' diameter
+  double dx_max_ = 0, max_overlap_ = 0, release_time_ = 0;
   double settling_damping_ = 0;
-  double side_wall_rate_ = 0;  // 2D side walls: friction x stress_ratio x r / width (0: none)
+  double side_wall_rate_ = 0;  // 2D side walls: friction x stress_ratio / width (0: none), x r
   int substeps_ = 1;           // 0: as many as each step needs (Scene::substep_rule)
   int substeps_used_ = 0;      // the most sub-steps one step took (substeps = 0)
   double vmax_ = 0;            // with sub-steps: the fastest solid at the last step's end
