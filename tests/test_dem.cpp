@@ -927,5 +927,37 @@ TEST(DemSubsteps, RigidClumpIsRefused) {
   expect_refused<2>(doc, "/modules/dem/hertz_mindlin/substeps", "a clump with sub-steps");
 }
 
+// A fixed clump (no translation, no rotation: a rough bed of glued grains, here twice the free
+// grain's size on its own lattice) takes sub-steps: it stays where it is, and a grain dropped on
+// one of its particles comes to rest on it, r_bed + r_grain above that particle's centre.
+TEST(DemSubsteps, FixedClumpIsABedTheGrainsRestOn) {
+  const double r = 0.005, rb = 0.01;
+  Json doc = grain_scene(2, r, 0.3, 0.5, Json::array(), 0.3, -9.81);
+  doc["sets"]["grains"]["points"] = {{{"position", {0.0, 2 * rb + r + 0.002}}}};
+  Json bed = Json::array();
+  for (int k = -2; k <= 2; ++k)
+    bed.push_back({{"position", {2 * rb * k, rb}}});
+  doc["sets"]["slide"] = {{"density", 2500.0},
+                          {"spacing", 2 * rb},
+                          {"points", bed},
+                          {"rigid", {{"translation", "none"}, {"rotation", false}}}};
+  Json& hm = doc["modules"]["dem"]["hertz_mindlin"];
+  hm["materials"]["slide"] = hm["materials"]["grains"];
+  for (const auto& pair :
+       {std::array<const char*, 2>{"grains", "slide"}, {"slide", "slide"}, {"slide", "walls"}})
+    hm["interactions"].push_back(
+        {{"sets", {pair[0], pair[1]}}, {"friction", 0.3}, {"restitution", 0.5}});
+  hm["substeps"] = 4;
+  auto sim = make_sim<2>(doc);
+  sim->run();
+  const auto& g = *sim->scene().find("grains");
+  const auto& b = *sim->scene().find("slide");
+  EXPECT_NEAR(g.position()[0].x(), 0.0, 1e-9);
+  EXPECT_NEAR(g.position()[0].y(), rb + rb + r, 0.01 * r);  // overlaps about 1e-3 r
+  EXPECT_LT(g.velocity()[0].norm(), 1e-3);
+  for (std::size_t i = 0; i < b.size(); ++i)
+    EXPECT_EQ(b.position()[i].y(), rb) << "bed particle " << i;
+}
+
 }  // namespace
 }  // namespace upm::test

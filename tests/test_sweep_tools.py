@@ -140,6 +140,29 @@ class GaugeMeasures(unittest.TestCase):
             write(2.3)  # the whole window
             self.assertEqual(sorted(gs.simulated(run)), gs.GAUGES)
 
+    def test_the_chart_takes_several_runs_and_refuses_labels_that_do_not_match(self):
+        with tempfile.TemporaryDirectory() as top:
+            runs = []
+            for name in ("a", "b"):
+                run = os.path.join(top, name)
+                os.mkdir(run)
+                with open(os.path.join(run, "resolved_config.json"), "w") as f:
+                    f.write('{"modules": {"dem": {"hertz_mindlin": {"release_time": 0.3}}}}')
+                with open(os.path.join(run, "wave_gauges.csv"), "w") as f:
+                    f.write(",".join(["time_s"] + ["eta_x%.3f_m" % x for x in gs.GAUGES]) + "\n")
+                    for k in range(24):
+                        f.write(",".join(["%.1f" % (0.1 * k)] + ["0.001"] * 4) + "\n")
+                runs.append(run)
+            png = os.path.join(top, "chart.png")
+            tool = os.path.join(TOOLS, "granular_slide.py")
+            subprocess.run([sys.executable, tool, "plot"] + runs + ["--png", png], check=True,
+                           stdout=subprocess.DEVNULL)
+            self.assertGreater(os.path.getsize(png), 10000)
+            bad = subprocess.run([sys.executable, tool, "plot"] + runs +
+                                 ["--png", png, "--labels", "one"], capture_output=True, text=True)
+            self.assertNotEqual(bad.returncode, 0)
+            self.assertIn("--labels: 1 given for 2 runs", bad.stderr)
+
     def test_the_measurement_reads_in_metres(self):
         m = gs.measured()
         self.assertEqual(sorted(m), gs.GAUGES)

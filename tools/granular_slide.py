@@ -3,7 +3,8 @@
 Viroulet et al. (2014), tests/reference/nthmp_bp5_viroulet_2014_d10mm.csv.
 
   tools/granular_slide.py compare RUN_DIR [RUN_DIR ...] [--csv OUT.csv]   one row per run and gauge
-  tools/granular_slide.py plot RUN_DIR --png OUT.png                       the four gauges, measured and simulated
+  tools/granular_slide.py plot RUN_DIR [RUN_DIR ...] --png OUT.png [--labels L ...]
+                                                      the four gauges, measured and simulated (one line per run)
 
 Times count from the release (/modules/dem/hertz_mindlin/release_time of the run's resolved
 config). At each gauge, over 0 <= t <= 2 s after the release: the first crest is the largest
@@ -101,24 +102,32 @@ def compare(runs, csv_path):
         ua.write_rows(csv_path, rows, list(rows[0].keys()))
 
 
-def plot(run, png):
+def plot(runs, png, labels=None):
+    """The four gauges, measured against each run (one line per run, labelled by its directory
+    name or `labels`)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    ref, sim = measured(), simulated(run)
+    ref = measured()
+    labels = labels or [os.path.basename(os.path.normpath(r)) for r in runs]
     fig, axes = plt.subplots(len(GAUGES), 1, figsize=(8, 9), sharex=True)
     for ax, x in zip(axes, GAUGES):
-        ax.plot([t for t, _ in ref[x]], [100 * e for _, e in ref[x]], "k-", lw=1.2,
+        ax.plot([t for t, _ in ref[x]], [100 * e for _, e in ref[x]], "k-", lw=1.6,
                 label="Viroulet et al. (2014)")
-        s = [(t, 100 * e) for t, e in sim[x] if 0 <= t <= WINDOW]
-        ax.plot([t for t, _ in s], [e for _, e in s], "C0-", lw=1.0, label="UPM")
         ax.set_ylabel("WG at %.2f m\nelevation [cm]" % x)
         ax.axhline(0, color="0.7", lw=0.5)
         ax.grid(alpha=0.3)
+    for k, (run, label) in enumerate(zip(runs, labels)):
+        sim = simulated(run)
+        for ax, x in zip(axes, GAUGES):
+            s = [(t, 100 * e) for t, e in sim[x] if 0 <= t <= WINDOW]
+            ax.plot([t for t, _ in s], [e for _, e in s], "C%d-" % k, lw=1.0,
+                    label="UPM, " + label if len(runs) > 1 else "UPM")
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time after the release [s]")
     axes[-1].set_xlim(0, WINDOW)
-    fig.suptitle("NTHMP benchmark 5, 10 mm beads: %s" % os.path.basename(os.path.normpath(run)))
+    title = labels[0] if len(runs) == 1 else ", ".join(labels)
+    fig.suptitle("NTHMP benchmark 5, 10 mm beads: %s" % title)
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     print("wrote", png)
@@ -130,14 +139,18 @@ def main():
     c = sub.add_parser("compare")
     c.add_argument("runs", nargs="+")
     c.add_argument("--csv", default=None)
-    g = sub.add_parser("plot")
-    g.add_argument("run")
+    g = sub.add_parser("plot", help="the four gauges, measured against one run or several")
+    g.add_argument("runs", nargs="+")
     g.add_argument("--png", required=True)
+    g.add_argument("--labels", nargs="+", default=None,
+                   help="one per run (default: the runs' directory names)")
     a = p.parse_args()
     if a.cmd == "compare":
         compare(a.runs, a.csv)
     else:
-        plot(a.run, a.png)
+        if a.labels and len(a.labels) != len(a.runs):
+            p.error("--labels: %d given for %d runs" % (len(a.labels), len(a.runs)))
+        plot(a.runs, a.png, a.labels)
 
 
 if __name__ == "__main__":

@@ -510,12 +510,16 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     if (s->rigid.enabled) ss.t_rayleigh *= rigid_factor(*s, k);
     if (substeps_ != 1) {
       // A clump's motion is its body's (the integrator's rigid kick); sub-stepping it would need
-      // the body's sums in every sub-step.
-      if (s->rigid.enabled)
+      // the body's sums in every sub-step. A fixed clump (no translation, no rotation: a rough
+      // bed of glued grains) does not move, and the free grains meet it in every sub-step.
+      const bool fixed = s->rigid.enabled && !s->rigid.rotate &&
+                         std::none_of(s->rigid.translate.begin(), s->rigid.translate.end(),
+                                      [](bool t) { return t; });
+      if (s->rigid.enabled && !fixed)
         throw ConfigError(std::string(kPtr) + "/substeps",
-                          "sub-steps are for free grains; set '" + s->name() +
-                              "' is a rigid clump (/sets/" + s->name() + "/rigid): use 1");
-      s->fast_acceleration = ss.acc;
+                          "sub-steps are for free grains and fixed clumps; set '" + s->name() +
+                              "' is a moving rigid clump (/sets/" + s->name() + "/rigid): use 1");
+      if (!fixed) s->fast_acceleration = ss.acc;
     }
     solids_.push_back(std::move(ss));
   }
