@@ -116,6 +116,17 @@ class GaugeMeasures(unittest.TestCase):
                   (2.5, -3.0)]
         self.assertEqual(gs.measures(series), (2.0, 0.5, -1.0))
 
+    def test_crest_volume_is_the_long_wave_speed_times_the_positive_phase_integral(self):
+        # A triangle 2 cm high and 0.4 s long on a level of 1 cm; the crest after it does not count.
+        series = [(0.0, 0.01), (0.2, 0.01), (0.4, 0.03), (0.6, 0.01), (0.8, 0.005), (1.0, 0.02),
+                  (1.2, 0.005)]
+        c = math.sqrt(9.81 * gs.DEPTH)
+        self.assertAlmostEqual(gs.crest_volume(series, 0.01), c * 0.5 * 0.4 * 0.02)
+        # Above zero the whole record is one positive phase.
+        self.assertAlmostEqual(gs.crest_volume(series),
+                               c * sum(0.5 * (series[i][1] + series[i + 1][1]) * 0.2
+                                       for i in range(6)))
+
     def test_level_at_the_release_is_the_mean_of_the_last_samples_before_it(self):
         series = [(-0.2, 9.0), (-0.05, 1.0), (-0.02, 3.0), (0.0, 7.0), (0.1, 8.0)]
         self.assertAlmostEqual(gs.level_at_release(series), 2.0)

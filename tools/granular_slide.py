@@ -12,9 +12,12 @@ elevation and its time the arrival (in these records the first wave is the highe
 trough is the smallest elevation after that crest. The same rule is applied to the measurement
 (sampled every 0.01 s) and to the run (`wave_gauges.csv`, every step of the probe's interval).
 
-Two more columns, not in the benchmark's bands: the wave height (crest minus trough), which does
-not depend on where the still surface is; and the run's still level at the release (its mean
-elevation over the last LEVEL_WINDOW s before it), where the water settled during the hold. The
+More columns, not in the benchmark's bands: the wave height (crest minus trough), which does not
+depend on where the still surface is; the first crest's volume per unit width (sqrt(g h) times
+the time integral of its elevation over its positive phase, above the still level: the run's
+level at the release, the measurement's zero), how much water the wave carries; and the run's
+still level at the release (its mean elevation over the last LEVEL_WINDOW s before it), where the
+water settled during the hold. The
 elevations are measured from z = 0 on both sides (the experiment's gauges were zeroed in still
 water before the gate opened), so a level off zero adds to the run's crests and troughs alike.
 """
@@ -31,6 +34,7 @@ import upm_analysis as ua  # noqa: E402
 REFERENCE = "nthmp_bp5_viroulet_2014_d10mm.csv"
 GAUGES = [0.45, 0.75, 1.05, 1.35]
 WINDOW = 2.0
+DEPTH = 0.150  # the still water's depth [m]: the long-wave speed sqrt(g DEPTH) of crest_volume
 LEVEL_WINDOW = 0.05
 
 
@@ -74,8 +78,30 @@ def level_at_release(series):
     return sum(w) / len(w) if w else math.nan
 
 
+def crest_volume(series, level=0.0):
+    """Volume of one gauge's first crest per unit width [m^2]: sqrt(g DEPTH) times the time
+    integral of its elevation above `level` over its positive phase (the samples around the crest
+    that stay above the level, within the window, as trapezoids, and the triangles out to where the
+    record crosses the level on either side)."""
+    w = [(t, e - level) for t, e in series if 0.0 <= t <= WINDOW]
+    k = max(range(len(w)), key=lambda i: w[i][1])
+    a, b = k, k
+    while a > 0 and w[a - 1][1] > 0:
+        a -= 1
+    while b < len(w) - 1 and w[b + 1][1] > 0:
+        b += 1
+    area = sum(0.5 * (w[i][1] + w[i + 1][1]) * (w[i + 1][0] - w[i][0]) for i in range(a, b))
+    for inner, outer in ((a, a - 1), (b, b + 1)):  # out to the crossing
+        if 0 <= outer < len(w):
+            (ti, ei), (to, eo) = w[inner], w[outer]
+            area += 0.5 * ei * abs(to - ti) * ei / (ei - eo)
+    return math.sqrt(9.81 * DEPTH) * area
+
+
 def compare(runs, csv_path):
-    ref = {x: measures(s) for x, s in measured().items()}
+    meas = measured()
+    ref = {x: measures(s) for x, s in meas.items()}
+    ref_volume = {x: crest_volume(s) for x, s in meas.items()}
     rows = []
     for run in runs:
         sim = simulated(run)
@@ -93,11 +119,16 @@ def compare(runs, csv_path):
                          "measured_height_cm": round(100 * (mc - mtr), 3),
                          "height_error": round((c - tr) / (mc - mtr) - 1, 4),
                          "level_at_release_mm": round(1000 * level_at_release(sim[x]), 2)})
+            volume = crest_volume(sim[x], level_at_release(sim[x]))
+            rows[-1].update({"crest_volume_cm2": round(1e4 * volume, 2),
+                             "measured_crest_volume_cm2": round(1e4 * ref_volume[x], 2),
+                             "crest_volume_error": round(volume / ref_volume[x] - 1, 4)})
             r = rows[-1]
             print("%-22s x = %.2f m: crest %+.0f %%, arrival %+.3f s, trough %+.0f %%; height %+.0f %%, "
-                  "level at the release %+.2f mm" % (
+                  "crest volume %+.0f %%, level at the release %+.2f mm" % (
                       r["run"], x, 100 * r["crest_error"], r["arrival_error_s"],
-                      100 * r["trough_error"], 100 * r["height_error"], r["level_at_release_mm"]))
+                      100 * r["trough_error"], 100 * r["height_error"],
+                      100 * r["crest_volume_error"], r["level_at_release_mm"]))
     if csv_path:
         ua.write_rows(csv_path, rows, list(rows[0].keys()))
 
