@@ -157,8 +157,8 @@ def plot(runs, png, labels=None):
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time after the release [s]")
     axes[-1].set_xlim(0, WINDOW)
-    title = labels[0] if len(runs) == 1 else ", ".join(labels)
-    fig.suptitle("NTHMP benchmark 5, 10 mm beads: %s" % title)
+    # Several runs: their labels are the legend's.
+    fig.suptitle("NTHMP benchmark 5, 10 mm beads" + (": " + labels[0] if len(runs) == 1 else ""))
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     print("wrote", png)
