@@ -82,9 +82,10 @@ set_tests_properties(Render.DefaultExtent PROPERTIES LABELS unit TIMEOUT 300 SKI
 # comparison (crest 15 %, arrival 0.05 s, trough 25 %; label validation, about 70 s on 2 cores).
 # At 10 mm in the default suite (about 15 s) with the bands that spacing meets with a margin for
 # the single-run scatter (about 7 points in the crest and 15 in the trough at 10 mm,
-# docs/granular_slides.md): crest 30 % (measured with the side walls up to -16 %, +22 % without),
-# arrival 0.1 s (up to -0.060 s), trough 70 % (up to +28 %, +45 % without); a linear drag in place
-# of Ergun's (crests 47-56 % low at 5 mm) or a broken gauge fails it.
+# docs/granular_slides.md): crest 30 % (measured with the 10 mm grains up to -16 %, +22 % in the
+# scene before the side walls), arrival 0.1 s (up to -0.060 s), trough 70 % (up to +33 %, +45 %
+# before the side walls); a linear drag in place of Ergun's (crests 15-59 % low at 5 mm) or a
+# broken gauge fails it.
 add_test(NAME GranularSlide.ReducedResolution
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_granular_slide.py
                  --spacing 0.01 --crest 0.30 --arrival 0.10 --trough 0.70)
