@@ -463,7 +463,7 @@ std::pair<Vec<D>, double> total_momentum(const Scene<D>& sc) {
 // through it. Total momentum less the gravity impulse is conserved to round-off. Also with the
 // box still out of the water (no pairs of its own while the grains have theirs).
 // grain_spacing > 0: the grains on their own, coarser lattice (the drag in its own grid).
-double momentum_error(bool box_in_water, Json* info_out, double grain_spacing = 0) {
+Json coupled_scene(bool box_in_water, double grain_spacing) {
   Json doc = base_scene(0.01, {-0.5, -0.5}, {0.7, 0.5}, 0.02, 1e-3);
   doc["sets"]["fluid"] = {{"density", 1000.0},
                           {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.2, 0.2}}}}}};
@@ -478,6 +478,11 @@ double momentum_error(bool box_in_water, Json* info_out, double grain_spacing = 
       {"rigid", {{"translation", "free"}, {"rotation", true}}}};
   doc["modules"]["sph"]["wcsph"] = Json::object();
   doc["modules"]["coupling"]["darcy"] = {{"permeability", 1e-4}};
+  return doc;
+}
+
+double momentum_error(bool box_in_water, Json* info_out, double grain_spacing = 0) {
+  const Json doc = coupled_scene(box_in_water, grain_spacing);
   const Registry& reg = registry();
   Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
   const auto [p0, mass] = total_momentum(sim.scene());
@@ -692,20 +697,8 @@ TEST(DarcyFloating, LowPermeabilityClumpFloatsAtItsArchimedesDraft) {
 TEST(DarcyDeterminism, ReorderIntervalDoesNotChangeResults) {
   for (const double grain_spacing : {0.0, 0.02}) {
     auto run = [grain_spacing](int interval) {
-      Json doc = base_scene(0.01, {-0.5, -0.5}, {0.7, 0.5}, 0.02, 1e-3);
+      Json doc = coupled_scene(true, grain_spacing);
       doc["neighbours"] = {{"reorder_interval", interval}};
-      doc["sets"]["fluid"] = {{"density", 1000.0},
-                              {"blocks", {{{"min", {0.0, 0.0}}, {"max", {0.2, 0.2}}}}}};
-      doc["sets"]["grains"] = {
-          {"density", 2100.0},
-          {"blocks", {{{"min", {-0.03, 0.03}}, {"max", {0.05, 0.09}}, {"velocity", {1.0, 0.0}}}}}};
-      if (grain_spacing > 0) doc["sets"]["grains"]["spacing"] = grain_spacing;
-      doc["sets"]["box"] = {
-          {"density", 816.0},
-          {"blocks", {{{"min", {0.12, 0.1}}, {"max", {0.24, 0.16}}, {"velocity", {-1.0, 0.5}}}}},
-          {"rigid", {{"translation", "free"}, {"rotation", true}}}};
-      doc["modules"]["sph"]["wcsph"] = Json::object();
-      doc["modules"]["coupling"]["darcy"] = {{"permeability", 1e-4}};
       const Registry& reg = registry();
       Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
       sim.run();
