@@ -157,13 +157,14 @@ class NeighbourGrid {
   }
 
   // Calls f(j, xi - xj, r^2) for every particle j of the binned set `b` (positions xj) with
-  // |xi - xj| < r_cut, in (cell, id) order. r_cut must not exceed the cell size. A particle of the
-  // same set is visited too when it is xi itself: callers skip it by slot.
+  // |xi - xj| < r_cut, in (cell, id) order. r_cut must not exceed `reach` cells (the stencil's
+  // half-width, 1 by default: the cell size). A particle of the same set is visited too when it is
+  // xi itself: callers skip it by slot.
   template <class F>
   void for_each_neighbour(const V& xi, const Binned& b, const std::vector<V>& xj, double r_cut,
-                          F&& f) const {
+                          F&& f, int reach = 1) const {
     const double rc2 = r_cut * r_cut;
-    for_each_row(xi, b, [&](Index begin, Index end) {
+    for_each_row(xi, b, reach, [&](Index begin, Index end) {
       for (Index k = begin; k < end; ++k) {
         const Index j = b.sorted[k];
         const V dx = xi - xj[j];
@@ -234,22 +235,23 @@ class NeighbourGrid {
   }
 
  private:
-  // Calls row(begin, end) for each range of b.sorted the 3^D cells around xi cover, in (cell, id)
-  // order: the cells along x of one stencil row are contiguous, so there are 3^(D-1) ranges.
+  // Calls row(begin, end) for each range of b.sorted the (2 k + 1)^D cells around xi cover (k =
+  // reach), in (cell, id) order: the cells along x of one stencil row are contiguous, so there are
+  // (2 k + 1)^(D-1) ranges.
   template <class R>
-  void for_each_row(const V& xi, const Binned& b, R&& row) const {
+  void for_each_row(const V& xi, const Binned& b, int k, R&& row) const {
     const std::array<int, D> c = coords(xi);
-    const int x_lo = std::max(c[0] - 1, 0), x_hi = std::min(c[0] + 1, n_[0] - 1);
+    const int x_lo = std::max(c[0] - k, 0), x_hi = std::min(c[0] + k, n_[0] - 1);
     auto one = [&](const std::array<int, D>& cc) {
       const auto [begin, end] = row_range(cc, x_lo, x_hi, b);
       row(begin, end);
     };
     if constexpr (D == 2) {
-      for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
+      for (int y = std::max(c[1] - k, 0); y <= std::min(c[1] + k, n_[1] - 1); ++y)
         one({0, y});
     } else {
-      for (int z = std::max(c[2] - 1, 0); z <= std::min(c[2] + 1, n_[2] - 1); ++z)
-        for (int y = std::max(c[1] - 1, 0); y <= std::min(c[1] + 1, n_[1] - 1); ++y)
+      for (int z = std::max(c[2] - k, 0); z <= std::min(c[2] + k, n_[2] - 1); ++z)
+        for (int y = std::max(c[1] - k, 0); y <= std::min(c[1] + k, n_[1] - 1); ++y)
           one({0, y, z});
     }
   }

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <random>
 
@@ -24,6 +25,8 @@ std::vector<Vec<D>> random_points(std::size_t n, const Vec<D>& lo, const Vec<D>&
   return x;
 }
 
+// cell_factor: the cell size over the cut-off; below 1, the stencil spans ceil(1 / cell_factor)
+// cells each way.
 template <int D>
 void check_against_brute_force(double cell_factor) {
   std::mt19937_64 rng(1234 + D);
@@ -41,14 +44,18 @@ void check_against_brute_force(double cell_factor) {
   typename NeighbourGrid<D>::Binned b;
   grid.bin(xa, ida, b);
 
+  const int reach = std::max(1, static_cast<int>(std::ceil(1.0 / cell_factor - 1e-12)));
   std::size_t pairs = 0;
   for (const auto* queries : {&xa, &xb}) {
     for (const auto& xi : *queries) {
       std::vector<Index> found, expected;
-      grid.for_each_neighbour(xi, b, xa, rc, [&](Index j, const Vec<D>& dx, double r2) {
-        EXPECT_DOUBLE_EQ(r2, dx.squaredNorm());
-        found.push_back(j);
-      });
+      grid.for_each_neighbour(
+          xi, b, xa, rc,
+          [&](Index j, const Vec<D>& dx, double r2) {
+            EXPECT_DOUBLE_EQ(r2, dx.squaredNorm());
+            found.push_back(j);
+          },
+          reach);
       for (Index j = 0; j < n; ++j)
         if ((xi - xa[j]).squaredNorm() < rc * rc) expected.push_back(j);
       std::sort(found.begin(), found.end());
@@ -70,6 +77,13 @@ TEST(Neighbours, MatchesBruteForceWithLargerCells2D) {
 }
 TEST(Neighbours, MatchesBruteForceWithLargerCells3D) {
   check_against_brute_force<3>(1.3);
+}
+// Cells smaller than the cut-off (the DEM's coarse grains in the water's grid): a wider stencil.
+TEST(Neighbours, MatchesBruteForceWithAWiderStencil2D) {
+  check_against_brute_force<2>(0.4);  // 3 cells each way
+}
+TEST(Neighbours, MatchesBruteForceWithAWiderStencil3D) {
+  check_against_brute_force<3>(0.6);  // 2 cells each way
 }
 
 // The half stencil: forward_rows() over every rank finds each pair of particles closer than r_cut

@@ -523,7 +523,10 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     }
     solids_.push_back(std::move(ss));
   }
-  reach_ = sc.grid.cell_size() - dx_max_;
+  // Cells enough for the largest contact range with a quarter of it to spare for the sub-steps'
+  // travel (one cell wherever the water's kernel support is 1.25 grains or more).
+  stencil_ = std::max(1, static_cast<int>(std::ceil(1.25 * dx_max_ / sc.grid.cell_size())));
+  reach_ = stencil_ * sc.grid.cell_size() - dx_max_;
   if (substeps_ != 1) sc.fast_forces = [this, &sc](double h, double t) { evaluate(sc, h, t); };
   if (substeps_ > 1) sc.substeps = substeps_;
   if (substeps_ == 0) {  // as many as the step needs: h <= cfl t_R and h <= 1 / settling rate
@@ -694,7 +697,8 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
           // contact point lies r from i's centre and r_b from j's.
           const double rb = B.radius, range = r + rb, r_star = r * rb / range;
           sc.grid.for_each_neighbour(
-              x[i], sc.binned[B.scene_index], xb, range, [&](Index j, const V& d, double r2) {
+              x[i], sc.binned[B.scene_index], xb, range,
+              [&](Index j, const V& d, double r2) {
                 if (a == b && j == i) return;
                 const double dist = std::sqrt(r2);
                 if (dist == 0) return;
@@ -704,7 +708,8 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
                 const std::int64_t key = (static_cast<std::int64_t>(B.scene_index) << 40) | idb[j];
                 contact(key, nrm, range - dist, vc, mi * mj / (mi + mj), r_star, lw, 0.5,
                         w[i] - wb[j]);
-              });
+              },
+              stencil_);
         }
 
         // Walls.

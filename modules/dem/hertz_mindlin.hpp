@@ -99,7 +99,9 @@ class HertzMindlin final : public Module<D> {
   HertzMindlin(const schema::Json& params, const schema::Json& scene);
 
   std::string key() const override { return "dem/hertz_mindlin"; }
-  double interaction_radius() const override { return dx_max_; }  // 2 r of the largest
+  // The contacts search the scene's grid with a stencil wide enough for the largest grains
+  // (stencil_), so coarse grains do not widen the cells the water's kernel searches.
+  double interaction_radius() const override { return 0.0; }
   void setup(Scene<D>& sc) override;
   void compute(Scene<D>& sc) override;
   std::vector<std::string> writes() const override;
@@ -149,7 +151,8 @@ class HertzMindlin final : public Module<D> {
   int substeps_ = 1;           // 0: as many as each step needs (Scene::substep_rule)
   int substeps_used_ = 0;      // the most sub-steps one step took (substeps = 0)
   double vmax_ = 0;            // with sub-steps: the fastest solid at the last step's end
-  double reach_ = 0;           // the grid cell less the contact range 2 r
+  double reach_ = 0;           // the stencil's half-width less the largest contact range 2 r
+  int stencil_ = 1;            // the contact search's stencil half-width, in grid cells
   std::vector<std::string> solid_names_;
   std::vector<SolidSet> solids_;
   std::vector<PairLaw> laws_;  // n_mat x n_mat, the last material is the walls
