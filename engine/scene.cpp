@@ -187,7 +187,9 @@ void block_sites(const Json& cfg, const std::string& bp, double dx, std::vector<
   for (int d = 0; d < D; ++d)
     total *= n[d], volume *= static_cast<double>(n[d]);
   if (volume > 2e8)
-    throw ConfigError(bp, "holds " + std::to_string(total) + " particles; raise /spacing");
+    throw ConfigError(bp,
+                      "holds " + std::to_string(total) +
+                          " particles; raise /spacing (a solid set: its own /sets/NAME/spacing)");
   for (long k = 0; k < total; ++k) {
     long rem = k;
     Vec<D> p;
@@ -285,7 +287,9 @@ void polygon_sites(const std::vector<Vec<2>>& poly, double dx, std::vector<Vec<2
     return in;
   };
   if ((a1 - a0) / dx * (b1 / dx) > 2e8)
-    throw ConfigError(where, "spans more than 200 000 000 lattice sites; raise /spacing");
+    throw ConfigError(where,
+                      "spans more than 200 000 000 lattice sites; raise /spacing (a solid set: its "
+                      "own /sets/NAME/spacing)");
   const long i0 = static_cast<long>(std::floor(a0 / dx)) - 1;
   const long i1 = static_cast<long>(std::ceil(a1 / dx)) + 1;
   const long j1 = static_cast<long>(std::ceil(b1 / dx)) + 1;

@@ -241,11 +241,12 @@ std::unique_ptr<Simulation<D>> make_sim(const Json& doc) {
                                          RunOptions{});
 }
 
-// A set on its own, coarser lattice (/sets/grains/spacing twice /spacing): its particles are its
-// pitch's cells (mass rho d^2 in 2D) and contact as grains of that diameter, each other at d and
-// the floor at d / 2; a 2 x 4 stack on the floor comes to rest at those heights.
+// A set on its own, coarser lattice (/sets/grains/spacing three times /spacing, more than the
+// water's neighbour cell of 2.6 spacings, so the contacts need the wider stencil): its particles
+// are its pitch's cells (mass rho d^2 in 2D) and contact as grains of that diameter, each other at
+// d and the floor at d / 2; a 2 x 4 stack on the floor comes to rest at those heights.
 TEST(UnequalSpheres, CoarserSetFillsAtItsPitchAndRestsAtItsRadius) {
-  const double R = 0.005, d = 4 * R;  // the scene's spacing 2 R, the grains' d
+  const double R = 0.005, d = 6 * R;  // the scene's spacing 2 R, the grains' d
   Json doc = grain_scene(2, R, 0.3, 0.5, Json::array(), 0.3, -9.81);
   erase_key(doc["sets"]["grains"], "points");
   doc["sets"]["grains"]["spacing"] = d;
@@ -957,6 +958,66 @@ TEST(DemSubsteps, FixedClumpIsABedTheGrainsRestOn) {
   EXPECT_LT(g.velocity()[0].norm(), 1e-3);
   for (std::size_t i = 0; i < b.size(); ++i)
     EXPECT_EQ(b.position()[i].y(), rb) << "bed particle " << i;
+}
+
+// Two free 2D sets of unequal spacing: a slice of the coarse grain meets a column of the fine
+// ones, and both feel the force per the fine slice's thickness, so an oblique frictional impact
+// keeps the total momentum per unit depth (sum m v, m = rho d^2) to round-off. And the contact
+// point's velocity takes each grain's own lever arm: spins with r1 w1 + r2 w2 = 0 roll without
+// slip, so two touching grains spinning so feel no tangential force.
+TEST(UnequalSpheres, TwoDSetsOfUnequalSpacingKeepMomentumAndRollWithoutSlip) {
+  const double R = 0.005, d1 = 2 * R, d2 = 4 * R;
+  auto scene = [&](const Json& fine, const Json& coarse, double end) {
+    Json doc = grain_scene(2, R, 0.3, 0.5, fine, end, 0.0);
+    doc["sets"]["slide"] = {{"density", 2500.0}, {"spacing", d2}, {"points", coarse}};
+    Json& hm = doc["modules"]["dem"]["hertz_mindlin"];
+    hm["materials"]["slide"] = hm["materials"]["grains"];
+    for (const auto& pair :
+         {std::array<const char*, 2>{"grains", "slide"}, {"slide", "slide"}, {"slide", "walls"}})
+      hm["interactions"].push_back(
+          {{"sets", {pair[0], pair[1]}}, {"friction", 0.3}, {"restitution", 0.5}});
+    return doc;
+  };
+  {
+    const double gap = 0.001, off = 0.4 * (d1 + d2) / 2;  // oblique
+    auto sim = make_sim<2>(scene(
+        Json::array({{{"position", {-(d1 + d2) / 2 - gap, 0.1 + off}}, {"velocity", {1.0, 0.0}}}}),
+        Json::array({{{"position", {0.0, 0.1}}}}), 0.01));
+    const auto& g = *sim->scene().find("grains");
+    const auto& b = *sim->scene().find("slide");
+    const Vec<2> p0 = g.mass()[0] * g.velocity()[0] + b.mass()[0] * b.velocity()[0];
+    sim->run();
+    const Vec<2> p1 = g.mass()[0] * g.velocity()[0] + b.mass()[0] * b.velocity()[0];
+    std::cout << "unequal 2D grains: coarse grain's velocity " << b.velocity()[0].transpose()
+              << ", momentum change " << (p1 - p0).norm() / p0.norm() << "\n";
+    ASSERT_GT(b.velocity()[0].norm(), 0.05);                // they collided
+    EXPECT_GT(std::abs((*b.angular_velocity)[0][0]), 1.0);  // with friction: spin
+    EXPECT_LT((p1 - p0).norm(), 1e-12 * p0.norm());
+  }
+  {
+    const double w1 = 10.0, w2 = -w1 * (d1 / 2) / (d2 / 2);
+    const double touch = (d1 + d2) / 2 * (1 - 1e-4);
+    auto sim = make_sim<2>(scene(Json::array({{{"position", {-touch, 0.1}}}}),
+                                 Json::array({{{"position", {0.0, 0.1}}}}), 1e-6));
+    auto& g = *sim->scene().find("grains");
+    auto& b = *sim->scene().find("slide");
+    (*g.angular_velocity)[0][0] = w1;
+    (*b.angular_velocity)[0][0] = w2;
+    Vec<2> a = Vec<2>::Zero();
+    sim->after_step = [&](const Scene<2>& sc) {
+      if (a.isZero()) a = sc.find("grains")->get<Vec<2>>("dem_acceleration")[0];
+    };
+    sim->run();
+    ASSERT_GT(std::abs(a.x()), 0.0);  // the normal force
+    EXPECT_LT(std::abs(a.y()), 1e-9 * std::abs(a.x()));
+  }
+}
+
+TEST(DemGuards, GrainsSpanningTooManyNeighbourCellsAreRefused) {
+  Json doc =
+      grain_scene(2, 0.005, 0.3, 0.5, Json::array({{{"position", {0.0, 0.17}}}}), 0.01, -9.81);
+  doc["sets"]["grains"]["spacing"] = 0.3;  // 15 cells of 0.026 m
+  expect_refused<2>(doc, "/sets/grains/spacing", "grains spanning 15 neighbour cells");
 }
 
 }  // namespace

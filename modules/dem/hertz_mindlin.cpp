@@ -510,11 +510,14 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
     if (s->rigid.enabled) ss.t_rayleigh *= rigid_factor(*s, k);
     if (substeps_ != 1) {
       // A clump's motion is its body's (the integrator's rigid kick); sub-stepping it would need
-      // the body's sums in every sub-step. A fixed clump (no translation, no rotation: a rough
-      // bed of glued grains) does not move, and the free grains meet it in every sub-step.
+      // the body's sums in every sub-step. A fixed clump (no translation, no rotation and at rest:
+      // a rough bed of glued grains; a locked axis keeps its initial velocity) does not move, and
+      // the free grains meet it in every sub-step.
       const bool fixed = s->rigid.enabled && !s->rigid.rotate &&
                          std::none_of(s->rigid.translate.begin(), s->rigid.translate.end(),
-                                      [](bool t) { return t; });
+                                      [](bool t) { return t; }) &&
+                         std::all_of(s->velocity().begin(), s->velocity().end(),
+                                     [](const V& u) { return u.squaredNorm() == 0; });
       if (s->rigid.enabled && !fixed)
         throw ConfigError(std::string(kPtr) + "/substeps",
                           "sub-steps are for free grains and fixed clumps; set '" + s->name() +
@@ -525,7 +528,19 @@ void HertzMindlin<D>::setup(Scene<D>& sc) {
   }
   // Cells enough for the largest contact range with a quarter of it to spare for the sub-steps'
   // travel (one cell wherever the water's kernel support is 1.25 grains or more).
-  stencil_ = std::max(1, static_cast<int>(std::ceil(1.25 * dx_max_ / sc.grid.cell_size())));
+  const double cells = std::ceil(1.25 * dx_max_ / sc.grid.cell_size());
+  if (cells > kMaxStencil) {
+    std::size_t k = 0;
+    while (spacing_[k] < dx_max_)
+      ++k;
+    throw ConfigError("/sets/" + solid_names_[k] + "/spacing",
+                      "grains of " + std::to_string(dx_max_) + " m span " +
+                          std::to_string(static_cast<int>(cells)) + " of the water's neighbour " +
+                          "cells (" + std::to_string(sc.grid.cell_size()) + " m) each way; at " +
+                          "most " + std::to_string(kMaxStencil) +
+                          ": refine the grains or coarsen /spacing");
+  }
+  stencil_ = std::max(1, static_cast<int>(cells));
   reach_ = stencil_ * sc.grid.cell_size() - dx_max_;
   if (substeps_ != 1) sc.fast_forces = [this, &sc](double h, double t) { evaluate(sc, h, t); };
   if (substeps_ > 1) sc.substeps = substeps_;
@@ -616,8 +631,13 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
 
         // One contact: n points from the partner to i, vc is i's contact-point velocity
         // relative to the partner's.
+        // weight: what the contact's force counts per unit thickness of i's slice, over 1 / its
+        // own thickness (2D): a slice of the coarser grain meets a column of the finer ones, so
+        // both feel the force per the finer slice's thickness and Newton's third law holds per
+        // unit depth; 1 against walls, between equal grains and in 3D.
         auto contact = [&](std::int64_t key, const V& nrm, double delta, const V& vc, double m_star,
-                           double r_star, const PairLaw& law, double share, const R& spin) {
+                           double r_star, const PairLaw& law, double share, const R& spin,
+                           double weight) {
           const double sqrt_rd = std::sqrt(r_star * delta);
           const double kn = 4.0 / 3.0 * law.E_star * sqrt_rd;
           const double sn = 2.0 * law.E_star * sqrt_rd, st = 8.0 * law.G_star * sqrt_rd;
@@ -652,12 +672,12 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
             ++out.count;
           }
           ++found;
-          fn_sum += fn;
-          force += fn * nrm + ft;
+          fn_sum += weight * fn;
+          force += weight * (fn * nrm + ft);
           if constexpr (D == 2)
-            torque[0] += -r * (nrm.x() * ft.y() - nrm.y() * ft.x());
+            torque[0] += weight * (-r * (nrm.x() * ft.y() - nrm.y() * ft.x()));
           else
-            torque += -r * nrm.cross(ft);
+            torque += weight * (-r * nrm.cross(ft));
           const double mu_r = held ? std::max(law.rolling, law.held_friction) : law.rolling;
           if (mu_r > 0) {  // rolling resistance, never reversing the relative spin
             // Rolling is the relative spin about axes in the contact plane; the spin about the
@@ -667,10 +687,10 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
             const double roll_norm = roll.norm();
             if (roll_norm > 0) {
               const double cap = inertia_factor * m_star * roll_norm / std::max(dt, 1e-300);
-              torque -= std::min(mu_r * r_star * fn, cap) * roll / roll_norm;
+              torque -= weight * std::min(mu_r * r_star * fn, cap) * roll / roll_norm;
             }
           }
-          elastic += share * (0.4 * kn * delta * delta + 0.5 * st * xi.squaredNorm());
+          elastic += weight * share * (0.4 * kn * delta * delta + 0.5 * st * xi.squaredNorm());
           if (delta > deepest) deepest = delta, deepest_key = key;
           if (delta > max_overlap_ * r) overlap.store(true, std::memory_order_relaxed);
           ++local_contacts;
@@ -696,6 +716,7 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
           // Spheres of radii r and r_b: in contact within r + r_b, R* = r r_b / (r + r_b); the
           // contact point lies r from i's centre and r_b from j's.
           const double rb = B.radius, range = r + rb, r_star = r * rb / range;
+          const double weight = A.mass_factor / std::min(A.mass_factor, B.mass_factor);
           sc.grid.for_each_neighbour(
               x[i], sc.binned[B.scene_index], xb, range,
               [&](Index j, const V& d, double r2) {
@@ -707,7 +728,7 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
                 const double mj = mb[j] * B.mass_factor;
                 const std::int64_t key = (static_cast<std::int64_t>(B.scene_index) << 40) | idb[j];
                 contact(key, nrm, range - dist, vc, mi * mj / (mi + mj), r_star, lw, 0.5,
-                        w[i] - wb[j]);
+                        w[i] - wb[j], weight);
               },
               stencil_);
         }
@@ -727,7 +748,7 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
             if (ntouched < 8) touched[ntouched++] = s.index;
             const Vec<2> nrm = d / dist;
             contact(-1 - 2 * static_cast<std::int64_t>(s.index), nrm, r - dist,
-                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i]);
+                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i], 1.0);
           }
           for (std::size_t k = 0; k < vertices_.size(); ++k) {
             const Vec<2> d = x[i] - vertices_[k];
@@ -740,7 +761,7 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
             if (face) continue;
             const Vec<2> nrm = d / dist;
             contact(-2 - 2 * static_cast<std::int64_t>(k), nrm, r - dist,
-                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i]);
+                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i], 1.0);
           }
         } else {
           for (const auto& f : faces_) {
@@ -755,7 +776,7 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
             V nrm = V::Zero();
             nrm[ax] = low ? 1.0 : -1.0;
             contact(-1 - 2 * static_cast<std::int64_t>(f.index + 64 * f.object), nrm, r - dist,
-                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i]);
+                    v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i], 1.0);
           }
         }
         acc[i] = force / mi;

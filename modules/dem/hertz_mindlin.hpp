@@ -153,6 +153,7 @@ class HertzMindlin final : public Module<D> {
   double vmax_ = 0;            // with sub-steps: the fastest solid at the last step's end
   double reach_ = 0;           // the stencil's half-width less the largest contact range 2 r
   int stencil_ = 1;            // the contact search's stencil half-width, in grid cells
+  static constexpr int kMaxStencil = 8;
   std::vector<std::string> solid_names_;
   std::vector<SolidSet> solids_;
   std::vector<PairLaw> laws_;  // n_mat x n_mat, the last material is the walls
