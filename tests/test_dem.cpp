@@ -928,6 +928,18 @@ TEST(DemSubsteps, RigidClumpIsRefused) {
   expect_refused<2>(doc, "/modules/dem/hertz_mindlin/substeps", "a clump with sub-steps");
 }
 
+// Adds a second solid set "slide" to a grain_scene: the grains' material, friction 0.3 and
+// restitution 0.5 with the grains, itself and the walls.
+void add_slide(Json& doc, const Json& slide) {
+  doc["sets"]["slide"] = slide;
+  Json& hm = doc["modules"]["dem"]["hertz_mindlin"];
+  hm["materials"]["slide"] = hm["materials"]["grains"];
+  for (const auto& pair :
+       {std::array<const char*, 2>{"grains", "slide"}, {"slide", "slide"}, {"slide", "walls"}})
+    hm["interactions"].push_back(
+        {{"sets", {pair[0], pair[1]}}, {"friction", 0.3}, {"restitution", 0.5}});
+}
+
 // A fixed clump (no translation, no rotation: a rough bed of glued grains, here twice the free
 // grain's size on its own lattice) takes sub-steps: it stays where it is, and a grain dropped on
 // one of its particles comes to rest on it, r_bed + r_grain above that particle's centre.
@@ -938,17 +950,11 @@ TEST(DemSubsteps, FixedClumpIsABedTheGrainsRestOn) {
   Json bed = Json::array();
   for (int k = -2; k <= 2; ++k)
     bed.push_back({{"position", {2 * rb * k, rb}}});
-  doc["sets"]["slide"] = {{"density", 2500.0},
-                          {"spacing", 2 * rb},
-                          {"points", bed},
-                          {"rigid", {{"translation", "none"}, {"rotation", false}}}};
-  Json& hm = doc["modules"]["dem"]["hertz_mindlin"];
-  hm["materials"]["slide"] = hm["materials"]["grains"];
-  for (const auto& pair :
-       {std::array<const char*, 2>{"grains", "slide"}, {"slide", "slide"}, {"slide", "walls"}})
-    hm["interactions"].push_back(
-        {{"sets", {pair[0], pair[1]}}, {"friction", 0.3}, {"restitution", 0.5}});
-  hm["substeps"] = 4;
+  add_slide(doc, {{"density", 2500.0},
+                  {"spacing", 2 * rb},
+                  {"points", bed},
+                  {"rigid", {{"translation", "none"}, {"rotation", false}}}});
+  doc["modules"]["dem"]["hertz_mindlin"]["substeps"] = 4;
   auto sim = make_sim<2>(doc);
   sim->run();
   const auto& g = *sim->scene().find("grains");
@@ -969,13 +975,7 @@ TEST(UnequalSpheres, TwoDSetsOfUnequalSpacingKeepMomentumAndRollWithoutSlip) {
   const double R = 0.005, d1 = 2 * R, d2 = 4 * R;
   auto scene = [&](const Json& fine, const Json& coarse, double end) {
     Json doc = grain_scene(2, R, 0.3, 0.5, fine, end, 0.0);
-    doc["sets"]["slide"] = {{"density", 2500.0}, {"spacing", d2}, {"points", coarse}};
-    Json& hm = doc["modules"]["dem"]["hertz_mindlin"];
-    hm["materials"]["slide"] = hm["materials"]["grains"];
-    for (const auto& pair :
-         {std::array<const char*, 2>{"grains", "slide"}, {"slide", "slide"}, {"slide", "walls"}})
-      hm["interactions"].push_back(
-          {{"sets", {pair[0], pair[1]}}, {"friction", 0.3}, {"restitution", 0.5}});
+    add_slide(doc, {{"density", 2500.0}, {"spacing", d2}, {"points", coarse}});
     return doc;
   };
   {
