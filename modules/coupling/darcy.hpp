@@ -95,7 +95,7 @@ class Darcy final : public Module<D> {
   Darcy(const schema::Json& params, const schema::Json& scene);
 
   std::string key() const override { return "coupling/darcy"; }
-  // With grains coarser than the water the drag binds into its own, coarser grid (grid_), so the
+  // With grains coarser than the water the drag bins into its own, coarser grid (grid_), so the
   // scene's stays at the water's kernel.
   double interaction_radius() const override { return own_grid_ ? 0.0 : 2.0 * h_; }
   void setup(Scene<D>& sc) override;
