@@ -213,16 +213,6 @@ void Darcy<D>::setup(Scene<D>& sc) {
 }
 
 template <int D>
-const typename Darcy<D>::Binned& Darcy<D>::cells(const Scene<D>& sc,
-                                                 const ParticleSet<D>& set) const {
-  if (!own_grid_) return sc.cells(set);
-  if (&set == fluid_) return fluid_bins_;
-  for (std::size_t k = 0; k < solids_.size(); ++k)
-    if (solids_[k].set == &set) return solid_bins_[k];
-  return wall_bins_;
-}
-
-template <int D>
 std::vector<std::string> Darcy<D>::writes() const {
   std::vector<std::string> w = {"fluid/solid_fraction", "fluid/darcy_acceleration"};
   for (const auto& S : solids_)
@@ -242,14 +232,14 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
   const NeighbourGrid<D>& G = grid(sc);
   near_solid_.assign(G.cell_count(), 0);
   for (const auto& S : solids_)
-    G.mark_neighbourhoods(cells(sc, *S.set), near_solid_);
-  const auto& fcell = cells(sc, *fluid_).cell;
+    G.mark_neighbourhoods(*S.cells, near_solid_);
+  const auto& fcell = fluid_cells_->cell;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       if (!near_solid_[fcell[i]]) continue;  // f_start_[i + 1] stays 0
       Index count = 0;
       for (const auto& S : solids_)
-        G.for_each_neighbour(x[i], cells(sc, *S.set), S.set->position(), rc,
+        G.for_each_neighbour(x[i], *S.cells, S.set->position(), rc,
                              [&](Index, const V&, double) { ++count; });
       f_start_[i + 1] = count;
     }
@@ -278,7 +268,7 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
         const auto& rho = s.density();
         const auto& vs_rate = implicit_ ? *solids_[k].v_prev : s.velocity();
         G.for_each_neighbour(
-            x[i], cells(sc, s), s.position(), rc, [&](Index j, const V&, double r2) {
+            x[i], *solids_[k].cells, s.position(), rc, [&](Index j, const V&, double r2) {
               const double vol = ms[j] / rho[j];
               const double w = W.W(std::sqrt(r2));
               const double rate =
@@ -294,7 +284,7 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
   // Canonical orders, (cell, id) from the neighbour grid, so that no sum depends on the memory
   // order of the particles (which reorders and resumes change).
   f_coupled_.clear();
-  for (const Index i : cells(sc, *fluid_).sorted)
+  for (const Index i : fluid_cells_->sorted)
     if (f_start_[i + 1] > f_start_[i]) f_coupled_.push_back(i);
   // The transpose, per solid set: each solid particle's pairs in canonical fluid order.
   for (std::uint32_t k = 0; k < solids_.size(); ++k) {
@@ -314,7 +304,7 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
     S.coupled.clear();
     S.body_pairs.clear();
     S.c_total = 0;
-    for (const Index j : cells(sc, *S.set).sorted) {
+    for (const Index j : S.cells->sorted) {
       if (S.start[j + 1] == S.start[j]) continue;
       S.coupled.push_back(j);
       for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
@@ -425,7 +415,7 @@ void Darcy<D>::buoyancy(Scene<D>& sc, const Kernel& W) {
             }
             if (!(fluid > 0)) continue;
             if (walls)
-              grid(sc).for_each_neighbour(xs[j], cells(sc, *walls), walls->position(), support,
+              grid(sc).for_each_neighbour(xs[j], *wall_cells_, walls->position(), support,
                                           [&](Index wl, const V&, double r2) {
                                             wall += walls->mass()[wl] / walls->density()[wl] *
                                                     W.W(std::sqrt(r2));
@@ -440,13 +430,24 @@ void Darcy<D>::buoyancy(Scene<D>& sc, const Kernel& W) {
 
 template <int D>
 void Darcy<D>::compute(Scene<D>& sc) {
-  if (own_grid_) {  // the scene has binned every set already: no particle is outside the grid
+  // The bins the pair search reads: the scene's, or with the drag's own grid its own, rebuilt
+  // here (the scene has binned every set already: no particle is outside the grid).
+  ParticleSet<D>* walls = sc.find("walls");
+  fluid_cells_ = &sc.cells(*fluid_);
+  for (auto& S : solids_)
+    S.cells = &sc.cells(*S.set);
+  wall_cells_ = walls ? &sc.cells(*walls) : nullptr;
+  if (own_grid_) {
     grid_.bin(fluid_->position(), fluid_->id(), fluid_bins_);
-    for (std::size_t k = 0; k < solids_.size(); ++k)
+    fluid_cells_ = &fluid_bins_;
+    for (std::size_t k = 0; k < solids_.size(); ++k) {
       grid_.bin(solids_[k].set->position(), solids_[k].set->id(), solid_bins_[k]);
-    if (buoyancy_)
-      if (ParticleSet<D>* walls = sc.find("walls"))
-        grid_.bin(walls->position(), walls->id(), wall_bins_);
+      solids_[k].cells = &solid_bins_[k];
+    }
+    if (buoyancy_ && walls) {
+      grid_.bin(walls->position(), walls->id(), wall_bins_);
+      wall_cells_ = &wall_bins_;
+    }
   }
   with_kernel<D>(kernel_, h_, [&](const auto& kernel) { build_pairs(sc, kernel); });
   if (!implicit_) std::fill(fluid_acc_->begin(), fluid_acc_->end(), V::Zero());  // explicit drag

@@ -137,8 +137,9 @@ class Darcy final : public Module<D> {
     std::vector<Index> start;          // pairs of each slot (transpose): start[j] .. start[j+1]
     std::vector<Index> pairs;          // indices into pairs_, by slot then fluid slot
     std::vector<Index> coupled;        // slots with at least one pair, in (cell, id) order
-    std::vector<Index> body_pairs;     // all its pairs, by coupled slot (the rigid sums' order)
-    double c_total = 0;                // sum of the set's pair coefficients
+    const typename NeighbourGrid<D>::Binned* cells = nullptr;  // its bins this evaluation
+    std::vector<Index> body_pairs;  // all its pairs, by coupled slot (the rigid sums' order)
+    double c_total = 0;             // sum of the set's pair coefficients
     // Solve state: per slot for a free set, the body's V and Omega for a rigid one.
     std::array<std::vector<V>, kSlots> v;
     std::vector<double> diag;
@@ -155,7 +156,6 @@ class Darcy final : public Module<D> {
 
   using Binned = typename NeighbourGrid<D>::Binned;
   const NeighbourGrid<D>& grid(const Scene<D>& sc) const { return own_grid_ ? grid_ : sc.grid; }
-  const Binned& cells(const Scene<D>& sc, const ParticleSet<D>& set) const;
   template <class Kernel>
   void build_pairs(Scene<D>& sc, const Kernel& kernel);
   void explicit_forces(double dt);
@@ -190,6 +190,9 @@ class Darcy final : public Module<D> {
   NeighbourGrid<D> grid_;
   Binned fluid_bins_, wall_bins_;
   std::vector<Binned> solid_bins_;  // parallel to solids_
+  // The bins this evaluation searches (the scene's or the own grid's), set in compute().
+  const Binned* fluid_cells_ = nullptr;
+  const Binned* wall_cells_ = nullptr;
   // Handles.
   ParticleSet<D>* fluid_ = nullptr;
   std::vector<V>* fluid_acc_ = nullptr;
