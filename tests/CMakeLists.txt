@@ -65,6 +65,12 @@ add_test(NAME HuangpingTool.WindowMaxima
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_huangping_window.py -v)
 set_tests_properties(HuangpingTool.WindowMaxima PROPERTIES LABELS unit TIMEOUT 60)
 
+# tools/repose_angle.py: a heap's flank angle, the collapse scene, and a small collapse end to end.
+add_test(NAME ReposeAngle.Tool
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_repose_angle.py -v)
+set_tests_properties(ReposeAngle.Tool PROPERTIES LABELS unit TIMEOUT 300
+                     ENVIRONMENT "UPM_ENGINE_EXE=$<TARGET_FILE:upm-engine>")
+
 # The sweep tools' measures and the thread-scaling tool on a tiny scene (Debian's python3).
 add_test(NAME SweepTools.Measures
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep_tools.py -v)

@@ -407,20 +407,21 @@ TEST(DarcyCoarseGrains, KernelSpansTheCoarserLatticeAndSeepageIsDarcys) {
   EXPECT_LT(a.s_max - a.s_min, 0.02);
 }
 
+// A porous block of bulk density 1500 kg/m^3 held in place (a rigid body locked on every axis).
+Json fixed_block(double x0, double y0, double x1, double y1) {
+  return Json{{"density", 1500.0},
+              {"blocks", {{{"min", {x0, y0}}, {"max", {x1, y1}}}}},
+              {"rigid", {{"translation", "none"}, {"rotation", false}}}};
+}
+
 TEST(DarcyBuoyancy, ErgunPushesOnTheGrainsOwnVolume) {
   Json doc = load_shipped("hydrostatic.json");
   doc["time"]["end"] = 0.4;
   doc["output"]["interval"] = 0.4;
   doc["modules"]["sph"]["wcsph"]["still_water_level"] = 0.3;
-  const Json fixed = {{"translation", "none"}, {"rotation", false}};
-  auto block = [&](double x0, double y0, double x1, double y1) {
-    return Json{{"density", 1500.0},
-                {"blocks", {{{"min", {x0, y0}}, {"max", {x1, y1}}}}},
-                {"rigid", fixed}};
-  };
-  doc["sets"]["box"] = block(0.15, 0.05, 0.35, 0.2);  // mid-water
-  doc["sets"]["slide"] = block(0.38, 0.0, 0.5, 0.1);  // on the floor, against the right wall
-  doc["sets"]["grains"] = block(0.0, 0.4, 0.1, 0.5);  // dry, against the left wall
+  doc["sets"]["box"] = fixed_block(0.15, 0.05, 0.35, 0.2);  // mid-water
+  doc["sets"]["slide"] = fixed_block(0.38, 0.0, 0.5, 0.1);  // on the floor, against the right wall
+  doc["sets"]["grains"] = fixed_block(0.0, 0.4, 0.1, 0.5);  // dry, against the left wall
   doc["modules"]["coupling"]["darcy"] = {
       {"law", "ergun"}, {"grain_diameter", 0.01}, {"porosity", 0.4}, {"buoyancy", true}};
   const Registry& reg = registry();
@@ -713,6 +714,170 @@ TEST(DarcyDeterminism, ReorderIntervalDoesNotChangeResults) {
     for (const auto& [key, v] : a)
       ASSERT_EQ(v, b.at(key)) << key.first << " " << key.second << " grains at " << grain_spacing;
   }
+}
+
+// Displacement: the grains' own volume in the water's continuity and pressure sums.
+// Every pair force has its reaction: the free coupled run (water, loose grains on the water's and
+// on a coarser lattice, a spinning rigid box) keeps its momentum to round-off with it.
+TEST(DarcyDisplacement, PressurePairsConserveMomentum) {
+  for (const double grain_spacing : {0.0, 0.02}) {
+    Json doc = coupled_scene(true, grain_spacing);
+    doc["modules"]["coupling"]["darcy"]["displacement"] = true;
+    doc["modules"]["coupling"]["darcy"]["porosity"] = 0.4;
+    const Registry& reg = registry();
+    Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+    const auto [p0, mass] = total_momentum(sim.scene());
+    double worst = 0, pore = 0;
+    sim.after_step = [&](const Scene<2>& sc) {
+      const Vec<2> expect = p0 + mass * sc.time * sc.gravity;
+      worst = std::max(worst, (total_momentum(sc).first - expect).norm() / p0.norm());
+      for (const double p : sc.find("grains")->get<double>("pore_pressure"))
+        pore = std::max(pore, p);
+    };
+    sim.run();
+    std::printf(
+        "displacement, grains at %g: momentum error %.3g of |p0|, pore pressure up to %.0f Pa\n",
+        grain_spacing, worst, pore);
+    EXPECT_GT(pore, 100.0);  // the pressure pairs act
+    EXPECT_LT(worst, 1e-10);
+  }
+}
+
+// A porous block (bulk density 1500 kg/m^3, porosity 0.4, permeable: K = 1 m/s) lowered into the
+// hydrostatic tank at 0.2 m/s, held on its path (translation none keeps its velocity). Once it is
+// under water (from 0.55 s) the level beside it stands higher by the grains' own volume over the
+// tank's width, (1 - n) 0.1 x 0.1 / 0.5 = 12 mm, with displacement; without it the water shares
+// the block's space and the level stays. The level: the highest water particle of each column
+// within 0.1 m of the walls, averaged over the columns and over 0.8 <= t <= 1.2 s, the same rule in
+// both runs. It measures the density floor too: with the clipped pressure's floor at rho0 kept
+// beside the grains, every expansion where the water leaves them was new volume (19.5 mm here).
+// The water's vertical force on the block (printed) is the grains' Archimedes force and their
+// share (1 - n) / n of the seepage drag's pressure drop across the block.
+struct Lowered {
+  double level = 0;  // mean level beside the block [m]
+  double force = 0;  // mean vertical force of the water on the block [N/m]
+  double expected_buoyancy = 0;
+};
+
+Lowered lowered_block(bool displacement) {
+  Json doc = load_shipped("hydrostatic.json");
+  doc["time"]["end"] = 1.2;
+  doc["output"]["interval"] = 1.2;
+  doc["sets"]["box"] = {
+      {"density", 1500.0},
+      {"blocks", {{{"min", {0.2, 0.31}}, {"max", {0.3, 0.41}}, {"velocity", {0.0, -0.2}}}}},
+      {"rigid", {{"translation", "none"}, {"rotation", false}}}};
+  doc["modules"]["coupling"]["darcy"] = {{"permeability", 1.0}};
+  if (displacement) {
+    doc["modules"]["coupling"]["darcy"]["displacement"] = true;
+    doc["modules"]["coupling"]["darcy"]["porosity"] = 0.4;
+  }
+  const Registry& reg = registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  Lowered out;
+  int samples = 0;
+  sim.after_step = [&](const Scene<2>& sc) {
+    if (sc.time < 0.8) return;
+    std::map<int, double> top;
+    const auto& x = sc.find("fluid")->position();
+    for (const auto& xi : x) {
+      if (xi.x() > 0.1 && xi.x() < 0.4) continue;
+      const int col = static_cast<int>(std::floor(xi.x() / 0.01));
+      top[col] = top.count(col) ? std::max(top[col], xi.y()) : xi.y();
+    }
+    double sum = 0;
+    for (const auto& [col, z] : top)
+      sum += z;
+    out.level += sum / static_cast<double>(top.size());
+    const auto& b = sc.find("box")->rigid;
+    out.force += b.F.y();
+    ++samples;
+  };
+  sim.run();
+  out.level /= samples;
+  out.force /= samples;
+  out.expected_buoyancy = 0.6 * 0.01 * 1000.0 * g;
+  return out;
+}
+
+TEST(DarcyDisplacement, LoweredBlockRaisesTheWaterByItsGrainsVolume) {
+  const Lowered off = lowered_block(false), on = lowered_block(true);
+  const double expected = 0.6 * 0.1 * 0.1 / 0.5;
+  std::printf(
+      "lowered porous block: level beside it %.4f m sharing, %.4f m displacing: rise %.2f mm "
+      "(expected %.2f mm); water's vertical force on it %.2f / %.2f N/m (Archimedes on the grains "
+      "%.2f N/m)\n",
+      off.level, on.level, 1e3 * (on.level - off.level), 1e3 * expected, off.force, on.force,
+      on.expected_buoyancy);
+  // 10 %: an eighth of the spacing, the jitter of a level read from the highest particles.
+  EXPECT_NEAR(on.level - off.level, expected, 0.1 * expected);
+}
+
+// Fixed porous blocks under still water with displacement (1500 kg/m^3, porosity 0.4, Ergun):
+// the water starts in their space as well and moves out of it (the level rises by their grains'
+// volume over the width), then the water's force on each is its grains' Archimedes force,
+// -M g + (1 - n) V rho_F g, in mid-water and on the floor, where the walls' pressure
+// holds the block up as it holds the water (without that term the sums over the water alone,
+// cut off by the wall, pushed the block into the floor).
+TEST(DarcyDisplacement, FixedBlocksFeelTheirGrainsArchimedesForce) {
+  Json doc = load_shipped("hydrostatic.json");
+  doc["time"]["end"] = 0.6;
+  doc["output"]["interval"] = 0.6;
+  doc["sets"]["box"] = fixed_block(0.15, 0.08, 0.25, 0.14);   // mid-water
+  doc["sets"]["slide"] = fixed_block(0.32, 0.01, 0.4, 0.05);  // a spacing above the floor
+  doc["modules"]["coupling"]["darcy"] = {
+      {"law", "ergun"}, {"grain_diameter", 0.01}, {"porosity", 0.4}, {"displacement", true}};
+  const Registry& reg = registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  std::map<std::string, double> force, weight;
+  int samples = 0;
+  sim.after_step = [&](const Scene<2>& sc) {
+    if (sc.time < 0.3) return;  // the water leaving the blocks' space, the tank's start-up
+    for (const char* set : {"box", "slide"}) {
+      const auto& b = sc.find(set)->rigid;
+      force[set] += b.F.y();
+      weight[set] = b.mass * g;
+    }
+    ++samples;
+  };
+  sim.run();
+  for (const char* set : {"box", "slide"}) {
+    const double lift = force[set] / samples + weight[set];
+    const double expected = 0.6 * (weight[set] / 1500.0) * 1000.0;
+    std::printf(
+        "displacing block '%s': the water's lift %.3f N/m, its grains' Archimedes force "
+        "%.3f N/m\n",
+        set, lift, expected);
+    // 10 %: a spacing above the floor the grains' kernel (support 2.6 dx) reaches past the
+    // walls' three layers; 2 % in mid-water. Without the walls' term: 44 % low there.
+    EXPECT_NEAR(lift, expected, 0.1 * expected) << set;
+  }
+}
+
+// What displacement refuses: buoyancy as well (the same pressure counted twice), no porosity (the
+// grains' own volume), no SPH water (no pressure).
+TEST(DarcyDisplacement, InconsistentOptionsAreNamed) {
+  const Registry& reg = registry();
+  auto error = [&](const Json& darcy, bool sph) {
+    Json doc = coupled_scene(true, 0.0);
+    doc["modules"]["coupling"]["darcy"] = darcy;
+    if (!sph) doc["modules"].erase("sph");
+    try {
+      build_scene<2>(resolve_config(doc, reg), reg);
+    } catch (const ConfigError& e) {
+      return e.where();
+    }
+    return std::string();
+  };
+  const Json base = {{"permeability", 1e-4}, {"porosity", 0.4}, {"displacement", true}};
+  Json both = base;
+  both["buoyancy"] = true;
+  EXPECT_EQ(error(both, true), "/modules/coupling/darcy/buoyancy");
+  Json no_porosity = base;
+  no_porosity.erase("porosity");
+  EXPECT_EQ(error(no_porosity, true), "/modules/coupling/darcy/porosity");
+  EXPECT_EQ(error(base, false), "/modules/coupling/darcy/displacement");
+  EXPECT_EQ(error(base, true), "");
 }
 }  // namespace
 }  // namespace upm::test

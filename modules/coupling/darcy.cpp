@@ -23,6 +23,9 @@ namespace {
 
 constexpr const char* kPtr = "/modules/coupling/darcy";
 constexpr const char* kKey = "coupling/darcy";
+// With displacement: the least fluid fraction Ergun's superficial speed takes (grains pressed
+// closer than their packing, where 1 - (1 - n) S_F would fall towards 0).
+constexpr double kMinFluidFraction = 0.05;
 
 template <int D>
 Rot<D> torque(const Vec<D>& r, const Vec<D>& f) {  // r x f
@@ -45,6 +48,19 @@ template <int D>
 double Darcy<D>::theta(double z) {
   if (z < 1e-3) return 0.5 + z / 12.0 - z * z * z / 720.0;
   return 1.0 / (-std::expm1(-z)) - 1.0 / z;
+}
+
+template <int D>
+double Darcy<D>::local_ergun_rate(double eps, double speed) const {
+  // The pair rate whose sum over a fluid particle's pairs, rate m_F S_F, makes its drag per unit
+  // volume Ergun's a(eps) U + b(eps) |U| U with U = eps |v_F - v_P| and the water's mass eps rho_F
+  // per unit volume: rate = (a(eps) + b(eps) eps |v|) / (rho_F S_F), with 1 - eps = (1 - n) S_F
+  // taken out of a and b so that it holds down to a fluid particle at the edge of the support.
+  const double third = 1.0 / (eps * eps * eps);
+  return solid_share_ *
+         (150.0 * ergun_mu_ * (1.0 - eps) * third / (ergun_d_ * ergun_d_) +
+          1.75 * rho_fluid_ * speed * eps * third / ergun_d_) /
+         rho_fluid_;
 }
 
 template <int D>
@@ -89,6 +105,14 @@ Json Darcy<D>::parameters(int) {
                         "alone; the paper has none); V_P is the solid's bulk volume m / rho, "
                         "times 1 - porosity where it is given",
                         false)},
+       {"displacement",
+        schema::boolean("the grains displace the water (not in the paper): each solid "
+                        "particle's own volume, 1 - porosity of m / rho, enters the water's "
+                        "continuity and pressure sums on the drag's kernel, so grains moving "
+                        "into the water push it away and the water's pressure acts on each "
+                        "grain with its reaction on the water (replaces buoyancy; needs "
+                        "porosity and sph/wcsph)",
+                        false)},
        {"solver",
         schema::string("implicit solve: direct (where one rigid body is the only coupled solid, "
                        "the diagonal fluid block is eliminated exactly and the body's few "
@@ -113,7 +137,8 @@ Darcy<D>::Darcy(const Json& p, const Json& scene) {
   const bool buoyancy = p["buoyancy"].get<bool>();
   for (const char* key : {"permeability", "grain_diameter", "porosity"}) {
     const bool needed = (std::string(key) == "permeability") != ergun_;
-    if (!ergun_ && std::string(key) == "porosity" && buoyancy) continue;  // optional there
+    if (!ergun_ && std::string(key) == "porosity" && (buoyancy || p["displacement"].get<bool>()))
+      continue;  // optional there (displacement checks it below)
     if (needed && !p.contains(key))
       throw ConfigError(std::string(kPtr) + "/" + key,
                         "required with /modules/coupling/darcy/law = \"" + law + "\"");
@@ -124,8 +149,20 @@ Darcy<D>::Darcy(const Json& p, const Json& scene) {
               (ergun_ ? ": the ergun law derives its rate from grain_diameter and "
                         "porosity"
                       : ": set law = \"ergun\" to use the grains' size (porosity alone is taken "
-                        "with buoyancy = true)"));
+                        "with buoyancy or displacement = true)"));
   }
+  displacement_ = p["displacement"].get<bool>();
+  if (displacement_ && buoyancy)
+    throw ConfigError(std::string(kPtr) + "/buoyancy",
+                      "displacement = true carries the water's pressure on the grains with its "
+                      "reaction on the water; buoyancy would count it twice: set it false");
+  if (displacement_ && !p.contains("porosity"))
+    throw ConfigError(std::string(kPtr) + "/porosity",
+                      "required with displacement = true: the grains' own volume is 1 - porosity "
+                      "of their bulk volume");
+  if (displacement_ && !(scene.contains("modules") && scene["modules"].contains("sph")))
+    throw ConfigError(std::string(kPtr) + "/displacement",
+                      "the displacement needs the water's pressure: enable /modules/sph/wcsph");
   eta_ = p["eta"].get<double>();
   if (p.contains("porosity")) solid_share_ = 1 - p["porosity"].get<double>();
   if (!scene["sets"].contains("fluid"))
@@ -136,6 +173,8 @@ Darcy<D>::Darcy(const Json& p, const Json& scene) {
     //   a = 150 mu (1 - n)^2 / (n^3 D^2),  b = 1.75 rho (1 - n) / (n^3 D).
     const double d = p["grain_diameter"].get<double>(), n = p["porosity"].get<double>();
     const double mu = rho_fluid_ * p["fluid_viscosity"].get<double>();
+    ergun_mu_ = mu;
+    ergun_d_ = d;
     ergun_a_ = 150.0 * mu * (1 - n) * (1 - n) / (n * n * n * d * d);
     ergun_b_ = 1.75 * rho_fluid_ * (1 - n) / (n * n * n * d);
   }
@@ -195,7 +234,11 @@ void Darcy<D>::setup(Scene<D>& sc) {
   fluid_ = sc.find("fluid");
   fraction_ = &fluid_->template add<double>("solid_fraction", true);
   fluid_acc_ = &fluid_->template add<V>("darcy_acceleration", false);
-  if (!implicit_) fluid_->acceleration_sources.push_back(fluid_acc_);  // explicit drag
+  if (!implicit_ || displacement_) fluid_->acceleration_sources.push_back(fluid_acc_);
+  if (displacement_) {
+    fluid_->add_integrated("density", "displacement_drho");
+    disp_drho_ = &fluid_->template get<double>("displacement_drho");
+  }
   if (implicit_) {
     fluid_v_prev_ = &fluid_->template add<V>("velocity_prev", false);
     fluid_drag_ = &fluid_->template add<V>("drag_acceleration", false);
@@ -209,7 +252,8 @@ void Darcy<D>::setup(Scene<D>& sc) {
     Solid S;
     S.set = s.get();
     S.acc = &s->template add<V>("darcy_acceleration", false);
-    if (!implicit_ || buoyancy_) s->acceleration_sources.push_back(S.acc);
+    if (!implicit_ || buoyancy_ || displacement_) s->acceleration_sources.push_back(S.acc);
+    if (displacement_) S.pore_p = &s->template add<double>("pore_pressure", true);
     S.rigid = s->rigid.enabled;
     if (implicit_) {
       S.v_prev = &s->template add<V>("velocity_prev", false);
@@ -227,13 +271,48 @@ void Darcy<D>::setup(Scene<D>& sc) {
     grid_.setup(sc.domain_lo, sc.domain_hi, 2.0 * h_);
     solid_bins_.resize(solids_.size());
   }
+  if (displacement_) initial_fluid_fraction(sc);
+}
+
+template <int D>
+void Darcy<D>::initial_fluid_fraction(Scene<D>& sc) {
+  // Water that starts among the grains fills only their pores: each fluid particle holds the
+  // fraction eps = 1 - (1 - n) S_F of its cell, so the water and the grains start filling the
+  // space once, at rest. The masses are scaled here, and sph/wcsph, where it is set up after this
+  // module (the order of /modules), takes the fraction into the masses it sets.
+  auto& eps = fluid_->template add<double>("initial_fluid_fraction", false);
+  eps.assign(fluid_->size(), 1.0);
+  const NeighbourGrid<D>& G = grid(sc);
+  std::vector<Binned> bins(solids_.size());
+  for (std::size_t k = 0; k < solids_.size(); ++k)
+    G.bin(solids_[k].set->position(), solids_[k].set->id(), bins[k]);
+  with_kernel<D>(kernel_, h_, [&](const auto& W) {
+    const auto& x = fluid_->position();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, x.size(), 1024), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+        double s_f = 0;
+        for (std::size_t k = 0; k < solids_.size(); ++k) {
+          ParticleSet<D>& s = *solids_[k].set;
+          G.for_each_neighbour(x[i], bins[k], s.position(), W.support(),
+                               [&](Index j, const V&, double r2) {
+                                 s_f += s.mass()[j] / s.density()[j] * W.W(std::sqrt(r2));
+                               });
+        }
+        eps[i] = std::max(1.0 - solid_share_ * s_f, kMinFluidFraction);
+        fluid_->mass()[i] *= eps[i];
+      }
+    });
+  });
 }
 
 template <int D>
 std::vector<std::string> Darcy<D>::writes() const {
   std::vector<std::string> w = {"fluid/solid_fraction", "fluid/darcy_acceleration"};
-  for (const auto& S : solids_)
+  if (displacement_) w.push_back("fluid/displacement_drho");
+  for (const auto& S : solids_) {
     w.push_back(S.set->name() + "/darcy_acceleration");
+    if (displacement_) w.push_back(S.set->name() + "/pore_pressure");
+  }
   return w;
 }
 
@@ -279,6 +358,21 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
       }
       Index next = f_start_[i];
       double sum = 0;
+      // With displacement the water fills the fraction eps = 1 - (1 - n) S_F of the space:
+      // Ergun's law takes the local porosity eps and the superficial speed eps |v_F - v_P|
+      // (without it the water fills all the space, and the bed's porosity n is the law's).
+      double eps = 1;
+      if (displacement_ && ergun_) {
+        double s_f = 0;
+        for (std::uint32_t k = 0; k < solids_.size(); ++k) {
+          ParticleSet<D>& s = *solids_[k].set;
+          G.for_each_neighbour(x[i], *solids_[k].cells, s.position(), rc,
+                               [&](Index j, const V&, double r2) {
+                                 s_f += s.mass()[j] / s.density()[j] * W.W(std::sqrt(r2));
+                               });
+        }
+        eps = std::max(1.0 - solid_share_ * s_f, kMinFluidFraction);
+      }
       for (std::uint32_t k = 0; k < solids_.size(); ++k) {
         ParticleSet<D>& s = *solids_[k].set;
         const auto& ms = s.mass();
@@ -288,9 +382,10 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
             x[i], *solids_[k].cells, s.position(), rc, [&](Index j, const V&, double r2) {
               const double vol = ms[j] / rho[j];
               const double w = W.W(std::sqrt(r2));
-              const double rate =
-                  ergun_ ? (ergun_a_ + ergun_b_ * (vf_rate[i] - vs_rate[j]).norm()) * inv_rho
-                         : beta_;
+              const double speed = (vf_rate[i] - vs_rate[j]).norm();
+              const double rate = !ergun_         ? beta_
+                                  : displacement_ ? local_ergun_rate(eps, speed)
+                                                  : (ergun_a_ + ergun_b_ * speed) * inv_rho;
               pairs_[next++] = {static_cast<Index>(i), j, k, rate * m[i] * vol * w, 0.0};
               sum += vol * w;
             });
@@ -446,6 +541,112 @@ void Darcy<D>::buoyancy(Scene<D>& sc, const Kernel& W) {
 }
 
 template <int D>
+template <class Kernel>
+void Darcy<D>::displacement(Scene<D>& sc, const Kernel& W) {
+  // The grains as particles of the mixture in the water's sums (the header): their pore pressure
+  // first, then the water's continuity and pressure terms from its pairs, the grains' reaction
+  // from the same pairs taken from their side (the same function, so equal and opposite to
+  // round-off, and each sum in a fixed order), and the pressure among the grains of a free set.
+  if (!fluid_pressure_) fluid_pressure_ = &fluid_->template get<double>("pressure");
+  const auto& xf = fluid_->position();
+  const auto& vf = fluid_->velocity();
+  const auto& mf = fluid_->mass();
+  const auto& rhof = fluid_->density();
+  const auto& pf = *fluid_pressure_;
+  auto& af = *fluid_acc_;
+  auto& drho = *disp_drho_;
+  std::fill(drho.begin(), drho.end(), 0.0);
+  for (auto& S : solids_) {
+    auto& pp = *S.pore_p;
+    std::fill(pp.begin(), pp.end(), 0.0);
+    const auto& xs = S.set->position();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S.coupled.size(), 256),
+                      [&](const auto& r) {
+                        for (std::size_t q = r.begin(); q != r.end(); ++q) {
+                          const Index j = S.coupled[q];
+                          double wsum = 0, psum = 0;
+                          for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
+                            const Index f = pairs_[S.pairs[t]].f;
+                            const double w = mf[f] / rhof[f] * W.W((xs[j] - xf[f]).norm());
+                            wsum += w;
+                            psum += w * pf[f];
+                          }
+                          if (wsum > 0) pp[j] = psum / wsum;
+                        }
+                      });
+  }
+  // The pair term: on the water, -V_F V_s (p_F + P_P) grad_F W; its continuity rate.
+  auto pair = [&](Index f, const Solid& S, Index j, V& force, double& rate) {
+    ParticleSet<D>& s = *S.set;
+    const V r = xf[f] - s.position()[j];
+    const V grad = W.F(r.norm()) * r;  // grad_F W_FP
+    const double vs = solid_share_ * s.mass()[j] / s.density()[j];
+    force = -(mf[f] / rhof[f]) * vs * (pf[f] + (*S.pore_p)[j]) * grad;
+    rate = rhof[f] * vs * (vf[f] - s.velocity()[j]).dot(grad);
+  };
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, f_coupled_.size(), 512), [&](const auto& r) {
+    for (std::size_t q = r.begin(); q != r.end(); ++q) {
+      const Index i = f_coupled_[q];
+      V a = V::Zero();
+      double dr = 0;
+      for (Index p = f_start_[i]; p < f_start_[i + 1]; ++p) {
+        V force;
+        double rate;
+        pair(i, solids_[pairs_[p].k], pairs_[p].j, force, rate);
+        a += force;
+        dr += rate;
+      }
+      af[i] += a / mf[i];
+      drho[i] = dr;
+    }
+  });
+  const double support = W.support();
+  ParticleSet<D>* walls = sc.find("walls");
+  const std::vector<double>* wall_p = walls ? &walls->template get<double>("pressure") : nullptr;
+  for (auto& S : solids_) {
+    const auto& xs = S.set->position();
+    const auto& ms = S.set->mass();
+    const auto& rhos = S.set->density();
+    const auto& pp = *S.pore_p;
+    // Every particle of the set: one without water in reach can still take the pressure of a
+    // neighbour that has some, and must, for the pair's reaction.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, S.set->size(), 256), [&](const auto& r) {
+      for (std::size_t q = r.begin(); q != r.end(); ++q) {
+        const Index j = static_cast<Index>(q);
+        V f = V::Zero();
+        for (Index t = S.start[j]; t < S.start[j + 1]; ++t) {
+          V force;
+          double rate;
+          pair(pairs_[S.pairs[t]].f, S, j, force, rate);
+          f -= force;
+        }
+        // The walls' pressure (Adami's, from the SPH pre-pass) on a grain beside them, as the
+        // water gets it: without it the sums over the water alone, cut off by the wall, push
+        // a submerged grain into the wall by 2 p grad eps. The walls take no reaction.
+        if (walls && pp[j] > 0)
+          grid(sc).for_each_neighbour(xs[j], *wall_cells_, walls->position(), support,
+                                      [&](Index w, const V& d, double r2) {
+                                        const double vw = walls->mass()[w] / walls->density()[w];
+                                        f -= solid_share_ * ms[j] / rhos[j] * vw *
+                                             (pp[j] + (*wall_p)[w]) * W.F(std::sqrt(r2)) * d;
+                                      });
+        // Among the grains of a free set (a rigid body's internal forces cancel).
+        if (!S.rigid) {
+          const double vj = solid_share_ * ms[j] / rhos[j];
+          grid(sc).for_each_neighbour(xs[j], *S.cells, xs, support,
+                                      [&](Index l, const V& d, double r2) {
+                                        if (l == j || !(pp[j] + pp[l] > 0)) return;
+                                        const double vl = solid_share_ * ms[l] / rhos[l];
+                                        f -= vj * vl * (pp[j] + pp[l]) * W.F(std::sqrt(r2)) * d;
+                                      });
+        }
+        (*S.acc)[j] += f / ms[j];
+      }
+    });
+  }
+}
+
+template <int D>
 void Darcy<D>::compute(Scene<D>& sc) {
   // The bins the pair search reads: the scene's, or with the drag's own grid its own, rebuilt
   // here (the scene has binned every set already: no particle is outside the grid).
@@ -461,19 +662,22 @@ void Darcy<D>::compute(Scene<D>& sc) {
       grid_.bin(solids_[k].set->position(), solids_[k].set->id(), solid_bins_[k]);
       solids_[k].cells = &solid_bins_[k];
     }
-    if (buoyancy_ && walls) {
+    if ((buoyancy_ || displacement_) && walls) {
       grid_.bin(walls->position(), walls->id(), wall_bins_);
       wall_cells_ = &wall_bins_;
     }
   }
   with_kernel<D>(kernel_, h_, [&](const auto& kernel) { build_pairs(sc, kernel); });
-  if (!implicit_) std::fill(fluid_acc_->begin(), fluid_acc_->end(), V::Zero());  // explicit drag
-  if (!implicit_ || buoyancy_)
+  if (!implicit_ || displacement_) std::fill(fluid_acc_->begin(), fluid_acc_->end(), V::Zero());
+  if (!implicit_ || buoyancy_ || displacement_)
     for (auto& S : solids_)
       std::fill(S.acc->begin(), S.acc->end(), V::Zero());
   if (!implicit_) explicit_forces(sc.dt);
   if (buoyancy_) {
     with_kernel<D>(kernel_, h_, [&](const auto& kernel) { buoyancy(sc, kernel); });
+  }
+  if (displacement_) {
+    with_kernel<D>(kernel_, h_, [&](const auto& kernel) { displacement(sc, kernel); });
   }
 }
 
@@ -1035,6 +1239,7 @@ Json Darcy<D>::info() const {
               {"beta_per_s", beta_},
               {"scheme", implicit_ ? "implicit" : "explicit"},
               {"buoyancy", buoyancy_},
+              {"displacement", displacement_},
               {"max_pair_rate_dt", z_max_},
               {"max_pairs", pairs_max_},
               {"solves", solves_},

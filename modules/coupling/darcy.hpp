@@ -61,15 +61,42 @@
 //   linear, so its stability and its exactness for a relaxing pair hold at any rate, and a steady
 //   state (seepage, a terminal velocity) is Ergun's exactly: the held rate is then the rate at
 //   the steady speed. The linear law is its b = 0 case (K = rho_F g / a).
+// Displacement (off by default; the paper has none): the grains take up space in the water. Each
+//   solid particle P enters the water's continuity and pressure sums as a particle of the
+//   mixture with its own volume V_s = (1 - n) m_P / rho_P and the pore pressure P_P, the Shepard
+//   mean of its fluid neighbours' pressures, on the drag's kernel:
+//     d rho_F/dt += rho_F sum_P V_s (v_F - v_P) . grad_F W_FP,
+//     a_F += -sum_P V_s (p_F + P_P) / rho_F grad_F W_FP,  the reaction V_F V_s (p_F + P_P) grad W
+//     on P, and among the grains of a free set  a_P += -sum_Q V_s V_Q (P_P + P_Q) grad_P W_PQ /
+//     m_P, and from the walls (Adami's pressure p_w, no reaction)  -sum_w V_s V_w (P_P + p_w) grad
+//     W / m_P.
+//   With the water's own pair sums (which give eps grad p + 2 p grad eps where the water fills a
+//   fraction eps of the space) the water feels grad p / rho_F, and each grain -V_s grad p: the
+//   locally averaged momentum balance (Anderson & Jackson 1967, as in the SPH-DEM of Robinson,
+//   Ramaioli & Luding 2014) in the symmetric SPH form, Newton's third law pair by pair. The
+//   continuity term is the mixture's volume flux (water and grains), so grains moving into the
+//   water compress it and its pressure pushes it out of their way: a slide lifts the water by the
+//   grains' volume. (The factor 1 / eps of the exact pore-water continuity is left out: it
+//   would make the pore water stiffer by 1 / eps, a change of the artificial sound speed.) It
+//   replaces buoyancy (the same pressure on the grains, now with its reaction on the water).
+//   Ergun's law then takes the local porosity eps = 1 - (1 - n) S_F in a and b and the
+//   superficial speed eps |v_F - v_P| (the water is eps of the volume). Water that starts among
+//   the grains holds eps of its cell (its mass scaled at set-up), so both start filling the space
+//   once. sph/wcsph floors the density of water beside grains at its density limit, not rho0
+//   (the clipped pressure's floor would keep every expansion where the water leaves the grains
+//   as new volume). The pore pressure is written as the solid field `pore_pressure`.
 // Kernel: the scene's (/kernel), the one the SPH fluid uses; support 2h.
 //
 // Parameters (/modules/coupling/darcy): law, permeability K [m/s] and eta [-] (darcy),
 //   grain_diameter D [m], porosity n [-] and fluid_viscosity nu [m^2/s] (ergun), scheme, buoyancy,
-//   tolerance [-], max_iterations.
+//   displacement, tolerance [-], max_iterations.
 // Reads: fluid position, velocity, mass, density, acceleration and the walls' volumes (buoyancy);
 // solid sets' position,
-//   velocity, mass, density. Writes: fluid solid_fraction, <set>/darcy_acceleration (explicit
-//   drag and buoyancy); in the kick, the velocities of the coupled particles and rigid bodies.
+//   velocity, mass, density; with displacement the fluid's pressure (the SPH pre-pass). Writes:
+//   fluid solid_fraction, darcy_acceleration (explicit drag, displacement) and displacement_drho
+//   (displacement), <set>/darcy_acceleration (explicit drag, buoyancy, displacement) and
+//   <set>/pore_pressure (displacement); in the kick, the velocities of the coupled particles and
+//   rigid bodies.
 #pragma once
 
 #include <array>
@@ -129,14 +156,15 @@ class Darcy final : public Module<D> {
       inertia.setIdentity();
     }
     ParticleSet<D>* set = nullptr;
-    std::vector<V>* acc = nullptr;     // darcy_acceleration
-    std::vector<V>* v_prev = nullptr;  // velocity at the end of the last step
-    std::vector<V>* drag = nullptr;    // the last solve's drag acceleration (free sets)
-    V body_drag = V::Zero();           // a rigid body's: (V_{n+1} - V*) / dt
-    R body_spin_drag = R::Zero();      // and (Omega_{n+1} - Omega*) / dt (3D: of L)
-    std::vector<Index> start;          // pairs of each slot (transpose): start[j] .. start[j+1]
-    std::vector<Index> pairs;          // indices into pairs_, by slot then fluid slot
-    std::vector<Index> coupled;        // slots with at least one pair, in (cell, id) order
+    std::vector<V>* acc = nullptr;          // darcy_acceleration
+    std::vector<V>* v_prev = nullptr;       // velocity at the end of the last step
+    std::vector<V>* drag = nullptr;         // the last solve's drag acceleration (free sets)
+    std::vector<double>* pore_p = nullptr;  // displacement: the Shepard mean fluid pressure
+    V body_drag = V::Zero();                // a rigid body's: (V_{n+1} - V*) / dt
+    R body_spin_drag = R::Zero();           // and (Omega_{n+1} - Omega*) / dt (3D: of L)
+    std::vector<Index> start;    // pairs of each slot (transpose): start[j] .. start[j+1]
+    std::vector<Index> pairs;    // indices into pairs_, by slot then fluid slot
+    std::vector<Index> coupled;  // slots with at least one pair, in (cell, id) order
     const typename NeighbourGrid<D>::Binned* cells = nullptr;  // its bins this evaluation
     std::vector<Index> body_pairs;  // all its pairs, by coupled slot (the rigid sums' order)
     double c_total = 0;             // sum of the set's pair coefficients
@@ -161,6 +189,8 @@ class Darcy final : public Module<D> {
   void explicit_forces(double dt);
   template <class Kernel>
   void buoyancy(Scene<D>& sc, const Kernel& kernel);
+  template <class Kernel>
+  void displacement(Scene<D>& sc, const Kernel& kernel);
   // The velocity of solid particle j of set k in solve slot s (a rigid body's V + Omega x r).
   V solid_velocity(const Solid& S, Index j, int s) const;
   void apply(double dt, int src, int dst);  // dst = (M + dt L_theta) src
@@ -172,6 +202,7 @@ class Darcy final : public Module<D> {
   void precondition(int src, int dst);
   void mask(int s);  // zeroes a rigid body's fixed axes
   void copy_prev();
+  void initial_fluid_fraction(Scene<D>& sc);  // displacement: the water among the grains at t = 0
   void remove_drift_drag(double dt);
 
   // Parameters.
@@ -179,9 +210,12 @@ class Darcy final : public Module<D> {
   bool direct_ = true;  // /solver: the exact solve where one rigid body alone is coupled
   bool ergun_ = false;
   double ergun_a_ = 0, ergun_b_ = 0, rho_fluid_ = 1000;
+  double ergun_mu_ = 1e-3, ergun_d_ = 0.01;  // the water's dynamic viscosity, the grains' D
+  // Ergun's pair rate with the local porosity eps (displacement), at relative speed `speed`.
+  double local_ergun_rate(double eps, double speed) const;
   double solid_share_ = 1;  // of a solid particle's bulk volume: 1 - porosity, 1 without one
   int max_iter_;
-  bool implicit_ = true, buoyancy_ = false;
+  bool implicit_ = true, buoyancy_ = false, displacement_ = false;
   KernelKind kernel_ = KernelKind::WendlandC2;
   double h_;
   // The drag's own grid (cells 2 h_), where h_ is longer than the water's kernel, and its bins
@@ -199,6 +233,8 @@ class Darcy final : public Module<D> {
   std::vector<V>* fluid_v_prev_ = nullptr;
   std::vector<V>* fluid_drag_ = nullptr;
   std::vector<double>* fraction_ = nullptr;
+  std::vector<double>* fluid_pressure_ = nullptr;  // displacement: the SPH pre-pass's
+  std::vector<double>* disp_drho_ = nullptr;       // displacement: the density rate
   std::vector<Solid> solids_;
   std::vector<std::string> walls_to_water_;  // solid sets the SPH takes as walls: not coupled
   // Pairs of the current step, grouped by fluid slot (CSR).

@@ -271,12 +271,18 @@ void WcSph<D>::setup(Scene<D>& sc) {
        << " m/s (and 10 x the flow speed for 1 % density error)";
     throw ConfigError(std::string(kPtr) + "/c0", os.str());
   }
+  // A particle that starts among grains that displace the water holds its fluid fraction of its
+  // cell (coupling/darcy displacement leaves it, and scales the masses where it is set up last).
+  const std::vector<double>* fraction =
+      fluid_->has("initial_fluid_fraction")
+          ? &fluid_->template get<double>("initial_fluid_fraction")
+          : nullptr;
   for (std::size_t i = 0; i < n; ++i) {
     const double top = level_given_ ? level_ : surface[column(x[i])];
     const double p = gmag > 0 ? rho0_ * gmag * std::max(0.0, top - x[i][D - 1]) : 0.0;
     const double rho = density_at(p);
     fluid_->density()[i] = rho;
-    fluid_->mass()[i] = rho * std::pow(dx_, D);
+    fluid_->mass()[i] = rho * std::pow(dx_, D) * (fraction ? (*fraction)[i] : 1.0);
     (*pressure_)[i] = p;
   }
 }
@@ -311,6 +317,13 @@ void WcSph<D>::prepass(Scene<D>& sc) {
   // the bulk then builds pressure at once instead of first re-compressing from a splash's
   // expanded state (which lets droplets sink into walls).
   const double floor = clip_negative_ ? rho0_ : rho0_ * (1.0 - density_limit_);
+  // Where grains displace the water (coupling/darcy displacement, which registers the fluid's
+  // displacement_drho), a particle with grains in reach (solid_fraction > 0, from the last
+  // step) takes the limit's floor instead: its density follows the space the grains leave it as
+  // well as the space they take, and a floor at rho0 would keep every expansion as new volume.
+  const std::vector<double>* grains_near =
+      fluid_->has("displacement_drho") ? &fluid_->template get<double>("solid_fraction") : nullptr;
+  const double floor_near = rho0_ * (1.0 - density_limit_);
   const auto& sorted = sc.cells(*fluid_).sorted;
   rows_.resize(n);
   const V lo = sc.grid.lower();
@@ -323,7 +336,8 @@ void WcSph<D>::prepass(Scene<D>& sc) {
           const std::size_t i = sorted[k];
           // Expansion (splashes, flow leaving a convex corner) is floored; compression beyond the
           // limit, or a non-finite density, is an instability and stops the run.
-          if (rho[i] < floor) rho[i] = floor;
+          const double f = grains_near && (*grains_near)[i] > 0 ? floor_near : floor;
+          if (rho[i] < f) rho[i] = f;
           const double ratio = rho[i] / rho0_;
           if (!(ratio - 1.0 <= density_limit_)) bad.store(true, std::memory_order_relaxed);
           p[i] = B_ * (tait_power(ratio, gamma_) - 1.0);  // Eq. 3

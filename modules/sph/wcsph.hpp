@@ -34,10 +34,13 @@
 // Tension: by default (negative_pressure = "clip") the fluid pressure is clipped at 0 and the
 //   density floored at rho0: a free surface carries no tension, and a splash re-entering the bulk
 //   or meeting a wall builds pressure at once. With "keep", the density is floored at
-//   rho0 (1 - density_limit) instead. Compression beyond density_limit stops the run.
+//   rho0 (1 - density_limit) instead, and so is it with "clip" beside grains that displace the
+//   water (coupling/darcy displacement; solid_fraction > 0), where the density follows the space
+//   the grains leave. Compression beyond density_limit stops the run.
 // Initial state: hydrostatic, P = rho0 |g| (surface - z) column by column (or from one
 //   still_water_level for all columns, for water under a floating body), rho from the inverse
-//   Tait relation, mass rho dx^D, so a scene at rest starts at rest.
+//   Tait relation, mass rho dx^D (times the fluid fraction where displacing grains share the
+//   cell, coupling/darcy), so a scene at rest starts at rest.
 // Speed of sound: c0 if given, else 10 max(v_expected, sqrt(|g| H)), H the fluid's height range and
 //   v_expected = max(sqrt(2 |g| H), initial speeds) unless given.
 // Time-step limits: acoustic h / (c_max + mu_max), force sqrt(h / |a|_max) (both times /time/cfl),
