@@ -255,7 +255,8 @@ struct Seepage {
 // The seepage run with the drag parameters `darcy` and head gradient i; each interior fluid
 // particle's velocity against expected(S_F). box_spacing > 0: the block's own, coarser lattice.
 Seepage seep_with(const Json& darcy, double i, double dt,
-                  const std::function<double(double)>& expected, double box_spacing = 0) {
+                  const std::function<double(double)>& expected, double box_spacing = 0,
+                  bool sph = false, double gravity = g) {
   const double dx = 0.01, dt_ref = 1e-4;
   Json doc = base_scene(dx, {-0.1, -0.1}, {0.5, 0.5}, 300 * dt_ref, dt);
   doc["kernel"] = "cubic_spline";  // its lattice sum S_F at h/dx = 1.3 is 1 within 1 % (below)
@@ -271,7 +272,9 @@ Seepage seep_with(const Json& darcy, double i, double dt,
       {"density", 1000.0},
       {"blocks", {{{"min", {0.1 + shift, 0.1 + shift}}, {"max", {0.2 + shift, 0.3 + shift}}}}}};
   doc["modules"]["coupling"]["darcy"] = darcy;
-  doc["modules"]["test"]["body_force"] = {{"acceleration", {g * i, g}}};
+  doc["gravity"] = {0.0, -gravity};
+  doc["modules"]["test"]["body_force"] = {{"acceleration", {g * i, gravity}}};
+  if (sph) doc["modules"]["sph"]["wcsph"] = Json::object();  // the water's pressure (0 here)
   const Registry& reg = registry();
   Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
   Seepage out;
@@ -809,7 +812,8 @@ TEST(DarcyDisplacement, LoweredBlockRaisesTheWaterByItsGrainsVolume) {
       "%.2f N/m)\n",
       off.level, on.level, 1e3 * (on.level - off.level), 1e3 * expected, off.force, on.force,
       on.expected_buoyancy);
-  // 10 %: an eighth of the spacing, the jitter of a level read from the highest particles.
+  // 10 %: an eighth of the spacing, the jitter of a level read from the highest particles
+  // (+4.6 % measured).
   EXPECT_NEAR(on.level - off.level, expected, 0.1 * expected);
 }
 
@@ -849,9 +853,76 @@ TEST(DarcyDisplacement, FixedBlocksFeelTheirGrainsArchimedesForce) {
         "%.3f N/m\n",
         set, lift, expected);
     // 10 %: a spacing above the floor the grains' kernel (support 2.6 dx) reaches past the
-    // walls' three layers; 2 % in mid-water. Without the walls' term: 44 % low there.
+    // walls' three layers (-2.7 % measured, as in mid-water). Without the walls' term: -55 %.
     EXPECT_NEAR(lift, expected, 0.1 * expected) << set;
   }
+}
+
+// Seepage with displacement: the water fills eps = 1 - (1 - n) S_F of the block and takes eps of
+// the head gradient, which the drag balances, so the superficial speed eps v is Darcy's K i / S_F
+// (the pair form's S_F, as without displacement; S_F = 1 in the block), and Ergun's (a(eps) U +
+// b(eps) U^2 = rho g i with the local porosity; 1 mm grains, where the quadratic term is a tenth of
+// the linear one), at rate x dt 10 (Darcy's). The water starts in
+// the block's cells, at eps of its mass, at rest and without pressure, so the drag alone acts
+// (the head gradient stands for the pressure's).
+TEST(DarcyDisplacement, SeepageIsDarcysAndErgunsOnTheSuperficialSpeed) {
+  // Gravity 1e-6 m/s^2 (balanced), so that the water starts at 2e-4 Pa, not hydrostatic: its
+  // release would stir the block at centimetres per second. K sets Darcy's rate gs / K.
+  const double gs = 1e-6, i = 0.5, n = 0.4, K = gs * 1e-4 / 10.0;
+  auto eps = [&](double S) { return 1.0 - (1.0 - n) * S; };
+  const Seepage d = seep_with(
+      {{"permeability", K}, {"porosity", n}, {"displacement", true}}, i, 1e-4,
+      [&](double S) { return g * i * K / (gs * eps(S) * S); },  // the pair form's S_F, as without
+      0, true, gs);
+  ASSERT_TRUE(d.error.empty()) << d.error;
+  std::printf("displacing seepage, darcy: max deviation %.3g, mean v %.4g\n", d.worst, d.vx_mean);
+  EXPECT_LT(d.worst, 1e-3);
+  const double D = 0.001, mu = 1e-3, rho = 1000;  // 1 mm: steady within the run (rate 340 /s)
+  const Seepage e = seep_with(
+      {{"law", "ergun"}, {"grain_diameter", D}, {"porosity", n}, {"displacement", true}}, i, 1e-4,
+      [&](double S) {
+        const double ep = eps(S), a = 150 * mu * (1 - ep) * (1 - ep) / (ep * ep * ep * D * D),
+                     b = 1.75 * rho * (1 - ep) / (ep * ep * ep * D);
+        const double U = (-a + std::sqrt(a * a + 4 * b * rho * g * i)) / (2 * b);
+        return U / ep;
+      },
+      0, true, gs);
+  ASSERT_TRUE(e.error.empty()) << e.error;
+  std::printf("displacing seepage, ergun: max deviation %.3g, mean v %.4g\n", e.worst, e.vx_mean);
+  EXPECT_LT(e.worst, 1e-3);
+}
+
+// The water that starts among grains holds their pores' share of its cell whichever module sets
+// up first (the order of /modules: sph/wcsph assigns the masses, coupling/darcy scales them).
+TEST(DarcyDisplacement, StartingWaterHoldsThePoresInEitherModuleOrder) {
+  auto masses = [](bool sph_first) {
+    Json doc = load_shipped("hydrostatic.json");
+    doc["sets"]["box"] = fixed_block(0.15, 0.08, 0.25, 0.14);
+    const Json darcy = {
+        {"law", "ergun"}, {"grain_diameter", 0.01}, {"porosity", 0.4}, {"displacement", true}};
+    const Json sph = doc["modules"]["sph"];
+    doc["modules"] = Json::object();
+    if (sph_first) doc["modules"]["sph"] = sph;
+    doc["modules"]["coupling"]["darcy"] = darcy;
+    if (!sph_first) doc["modules"]["sph"] = sph;
+    const Registry& reg = registry();
+    auto sc = build_scene<2>(resolve_config(doc, reg), reg);
+    auto& f = *sc->find("fluid");
+    std::map<Id, double> m;
+    for (std::size_t k = 0; k < f.size(); ++k)
+      m[f.id()[k]] = f.mass()[k] / (f.density()[k] * 0.01 * 0.01);  // the share of its cell
+    return m;
+  };
+  const auto a = masses(true), b = masses(false);
+  ASSERT_EQ(a.size(), b.size());
+  double least = 1;
+  for (const auto& [id, share] : a) {
+    EXPECT_EQ(share, b.at(id)) << id;
+    least = std::min(least, share);
+  }
+  std::printf("starting water: the least share of its cell %.4f (inside the block, 1 - 0.6 S_F)\n",
+              least);
+  EXPECT_NEAR(least, 0.4, 0.02);  // S_F is the lattice sum there, 1 within 2 %
 }
 
 // What displacement refuses: buoyancy as well (the same pressure counted twice), no porosity (the

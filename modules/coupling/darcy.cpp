@@ -53,13 +53,14 @@ double Darcy<D>::theta(double z) {
 template <int D>
 double Darcy<D>::local_ergun_rate(double eps, double speed) const {
   // The pair rate whose sum over a fluid particle's pairs, rate m_F S_F, makes its drag per unit
-  // volume Ergun's a(eps) U + b(eps) |U| U with U = eps |v_F - v_P| and the water's mass eps rho_F
-  // per unit volume: rate = (a(eps) + b(eps) eps |v|) / (rho_F S_F), with 1 - eps = (1 - n) S_F
-  // taken out of a and b so that it holds down to a fluid particle at the edge of the support.
-  const double third = 1.0 / (eps * eps * eps);
+  // volume eps times Ergun's pressure drop a(eps) U + b(eps) |U| U, U = eps |v_F - v_P|, for the
+  // water's mass eps rho_F per unit volume (in steady seepage the water, eps of the volume, takes
+  // eps of the pressure gradient, which the drag balances: Gidaspow's beta): rate = eps (a(eps) +
+  // b(eps) eps |v|) / (rho_F S_F), with 1 - eps = (1 - n) S_F taken out of a and b so that it
+  // holds down to a fluid particle at the edge of the support.
   return solid_share_ *
-         (150.0 * ergun_mu_ * (1.0 - eps) * third / (ergun_d_ * ergun_d_) +
-          1.75 * rho_fluid_ * speed * eps * third / ergun_d_) /
+         (150.0 * ergun_mu_ * (1.0 - eps) / (eps * eps * ergun_d_ * ergun_d_) +
+          1.75 * rho_fluid_ * speed / (eps * ergun_d_)) /
          rho_fluid_;
 }
 
@@ -164,6 +165,7 @@ Darcy<D>::Darcy(const Json& p, const Json& scene) {
     throw ConfigError(std::string(kPtr) + "/displacement",
                       "the displacement needs the water's pressure: enable /modules/sph/wcsph");
   eta_ = p["eta"].get<double>();
+  wall_volume_ = std::pow(scene["spacing"].get<double>(), D);  // sph/wcsph's wall particles'
   if (p.contains("porosity")) solid_share_ = 1 - p["porosity"].get<double>();
   if (!scene["sets"].contains("fluid"))
     throw ConfigError(kPtr, "coupling/darcy needs a 'fluid' set (/sets/fluid)");
@@ -276,10 +278,12 @@ void Darcy<D>::setup(Scene<D>& sc) {
 
 template <int D>
 void Darcy<D>::initial_fluid_fraction(Scene<D>& sc) {
-  // Water that starts among the grains fills only their pores: each fluid particle holds the
-  // fraction eps = 1 - (1 - n) S_F of its cell, so the water and the grains start filling the
-  // space once, at rest. The masses are scaled here, and sph/wcsph, where it is set up after this
-  // module (the order of /modules), takes the fraction into the masses it sets.
+  // Water that starts among the grains fills only their pores: each fluid particle in their
+  // kernel's reach holds the fraction eps = 1 - (1 - n) S_F of its cell, so the water and the
+  // grains start filling the space once, at rest. That includes the band a kernel wide around
+  // them, where S_F is their smoothed edge: water placed beside a pile gives up that share. The
+  // masses are scaled here, and sph/wcsph, where it is set up after this module (the order of
+  // /modules), takes the fraction into the masses it sets.
   auto& eps = fluid_->template add<double>("initial_fluid_fraction", false);
   eps.assign(fluid_->size(), 1.0);
   const NeighbourGrid<D>& G = grid(sc);
@@ -359,10 +363,11 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
       Index next = f_start_[i];
       double sum = 0;
       // With displacement the water fills the fraction eps = 1 - (1 - n) S_F of the space:
-      // Ergun's law takes the local porosity eps and the superficial speed eps |v_F - v_P|
-      // (without it the water fills all the space, and the bed's porosity n is the law's).
+      // the drag on it is eps times the bed's pressure drop (Darcy's or Ergun's, on the
+      // superficial speed eps |v_F - v_P|, Ergun's with the local porosity eps). Without it the
+      // water fills all the space, and the bed's porosity n is Ergun's.
       double eps = 1;
-      if (displacement_ && ergun_) {
+      if (displacement_) {
         double s_f = 0;
         for (std::uint32_t k = 0; k < solids_.size(); ++k) {
           ParticleSet<D>& s = *solids_[k].set;
@@ -383,7 +388,7 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
               const double vol = ms[j] / rho[j];
               const double w = W.W(std::sqrt(r2));
               const double speed = (vf_rate[i] - vs_rate[j]).norm();
-              const double rate = !ergun_         ? beta_
+              const double rate = !ergun_         ? beta_ * eps
                                   : displacement_ ? local_ergun_rate(eps, speed)
                                                   : (ergun_a_ + ergun_b_ * speed) * inv_rho;
               pairs_[next++] = {static_cast<Index>(i), j, k, rate * m[i] * vol * w, 0.0};
@@ -626,8 +631,7 @@ void Darcy<D>::displacement(Scene<D>& sc, const Kernel& W) {
         if (walls && pp[j] > 0)
           grid(sc).for_each_neighbour(xs[j], *wall_cells_, walls->position(), support,
                                       [&](Index w, const V& d, double r2) {
-                                        const double vw = walls->mass()[w] / walls->density()[w];
-                                        f -= solid_share_ * ms[j] / rhos[j] * vw *
+                                        f -= solid_share_ * ms[j] / rhos[j] * wall_volume_ *
                                              (pp[j] + (*wall_p)[w]) * W.F(std::sqrt(r2)) * d;
                                       });
         // Among the grains of a free set (a rigid body's internal forces cancel).

@@ -79,12 +79,13 @@
 //   grains' volume. (The factor 1 / eps of the exact pore-water continuity is left out: it
 //   would make the pore water stiffer by 1 / eps, a change of the artificial sound speed.) It
 //   replaces buoyancy (the same pressure on the grains, now with its reaction on the water).
-//   Ergun's law then takes the local porosity eps = 1 - (1 - n) S_F in a and b and the
-//   superficial speed eps |v_F - v_P| (the water is eps of the volume). Water that starts among
-//   the grains holds eps of its cell (its mass scaled at set-up), so both start filling the space
-//   once. sph/wcsph floors the density of water beside grains at its density limit, not rho0
-//   (the clipped pressure's floor would keep every expansion where the water leaves the grains
-//   as new volume). The pore pressure is written as the solid field `pore_pressure`.
+//   The drag on the water is then eps = 1 - (1 - n) S_F times the bed's pressure drop on the
+//   superficial speed eps |v_F - v_P| (the water is eps of the volume and takes eps of the
+//   pressure gradient: Gidaspow's form), Ergun's with the local porosity eps in a and b. Water
+//   that starts in a grain's cell holds eps of its own (its mass scaled at set-up), so both start
+//   filling the space once. sph/wcsph floors the density of water beside grains at its density
+//   limit, not rho0 (the clipped pressure's floor would keep every expansion where the water leaves
+//   the grains as new volume). The pore pressure is written as the solid field `pore_pressure`.
 // Kernel: the scene's (/kernel), the one the SPH fluid uses; support 2h.
 //
 // Parameters (/modules/coupling/darcy): law, permeability K [m/s] and eta [-] (darcy),
@@ -92,7 +93,8 @@
 //   displacement, tolerance [-], max_iterations.
 // Reads: fluid position, velocity, mass, density, acceleration and the walls' volumes (buoyancy);
 // solid sets' position,
-//   velocity, mass, density; with displacement the fluid's pressure (the SPH pre-pass). Writes:
+//   velocity, mass, density; with displacement the fluid's and the walls' pressure (the SPH
+//   pre-pass). Writes:
 //   fluid solid_fraction, darcy_acceleration (explicit drag, displacement) and displacement_drho
 //   (displacement), <set>/darcy_acceleration (explicit drag, buoyancy, displacement) and
 //   <set>/pore_pressure (displacement); in the kick, the velocities of the coupled particles and
@@ -211,6 +213,7 @@ class Darcy final : public Module<D> {
   bool ergun_ = false;
   double ergun_a_ = 0, ergun_b_ = 0, rho_fluid_ = 1000;
   double ergun_mu_ = 1e-3, ergun_d_ = 0.01;  // the water's dynamic viscosity, the grains' D
+  double wall_volume_ = 0;                   // a wall particle's volume, spacing^D
   // Ergun's pair rate with the local porosity eps (displacement), at relative speed `speed`.
   double local_ergun_rate(double eps, double speed) const;
   double solid_share_ = 1;  // of a solid particle's bulk volume: 1 - porosity, 1 without one
