@@ -892,6 +892,51 @@ TEST(DarcyDisplacement, SeepageIsDarcysAndErgunsOnTheSuperficialSpeed) {
   EXPECT_LT(e.worst, 1e-3);
 }
 
+// Loose grains (a free DEM set, 1500 kg/m^3 bulk, porosity 0.4) resting on the floor of the still
+// tank, with displacement: each grain inside the pile feels the water's pressure on its own volume,
+// -V_s grad p = (1 - n) (m / rho) rho_F g upwards, 0.4 g per unit mass here (+3.6 % measured). That
+// needs the pressure among the grains: without it they get 3.00 m/s^2, 24 % short.
+TEST(DarcyDisplacement, LooseGrainsUnderWaterFeelArchimedesEach) {
+  Json doc = load_shipped("hydrostatic.json");
+  doc["time"]["end"] = 0.3;
+  doc["output"]["interval"] = 0.3;
+  doc["sets"]["grains"] = {{"density", 1500.0},
+                           {"blocks", {{{"min", {0.1, 0.0}}, {"max", {0.4, 0.1}}}}}};
+  auto pair = [](const char* a, const char* b) {
+    return Json{{"sets", {a, b}}, {"friction", 0.445}, {"restitution", 0.5}};
+  };
+  Json dem = Json::object();
+  dem["materials"]["grains"] = {{"youngs_modulus", 5.5e7}, {"poisson", 0.22}};
+  dem["materials"]["walls"] = {{"rigid", true}};
+  dem["interactions"] = Json::array({pair("grains", "grains"), pair("grains", "walls")});
+  doc["modules"]["dem"]["hertz_mindlin"] = dem;
+  doc["modules"]["coupling"]["darcy"] = {
+      {"law", "ergun"}, {"grain_diameter", 0.01}, {"porosity", 0.4}, {"displacement", true}};
+  const Registry& reg = registry();
+  Simulation<2> sim(build_scene<2>(resolve_config(doc, reg), reg), {});
+  double sum = 0;
+  int count = 0;
+  sim.after_step = [&](const Scene<2>& sc) {
+    if (sc.time < 0.2) return;
+    const auto& s = *sc.find("grains");
+    const auto& a = s.get<Vec<2>>("darcy_acceleration");
+    for (std::size_t k = 0; k < s.size(); ++k) {
+      const Vec<2>& x = s.position()[k];
+      // Two and a half kernel supports in from the pile's sides and top, one from the floor.
+      if (x.x() < 0.165 || x.x() > 0.335 || x.y() < 0.026 || x.y() > 0.035) continue;
+      sum += a[k].y();
+      ++count;
+    }
+  };
+  sim.run();
+  const double mean = sum / count, expected = 0.6 * 1000.0 / 1500.0 * g;
+  std::printf(
+      "loose grains under water: mean upward pressure acceleration inside the pile %.3f "
+      "m/s^2 (%d samples), Archimedes on the grains %.3f\n",
+      mean, count, expected);
+  EXPECT_NEAR(mean, expected, 0.05 * expected);  // 5 %: the lattice sums of two kernels
+}
+
 // The water that starts among grains holds their pores' share of its cell whichever module sets
 // up first (the order of /modules: sph/wcsph assigns the masses, coupling/darcy scales them).
 TEST(DarcyDisplacement, StartingWaterHoldsThePoresInEitherModuleOrder) {
