@@ -366,18 +366,6 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
       // the drag on it is eps times the bed's pressure drop (Darcy's or Ergun's, on the
       // superficial speed eps |v_F - v_P|, Ergun's with the local porosity eps). Without it the
       // water fills all the space, and the bed's porosity n is Ergun's.
-      double eps = 1;
-      if (displacement_) {
-        double s_f = 0;
-        for (std::uint32_t k = 0; k < solids_.size(); ++k) {
-          ParticleSet<D>& s = *solids_[k].set;
-          G.for_each_neighbour(x[i], *solids_[k].cells, s.position(), rc,
-                               [&](Index j, const V&, double r2) {
-                                 s_f += s.mass()[j] / s.density()[j] * W.W(std::sqrt(r2));
-                               });
-        }
-        eps = std::max(1.0 - solid_share_ * s_f, kMinFluidFraction);
-      }
       for (std::uint32_t k = 0; k < solids_.size(); ++k) {
         ParticleSet<D>& s = *solids_[k].set;
         const auto& ms = s.mass();
@@ -387,15 +375,28 @@ void Darcy<D>::build_pairs(Scene<D>& sc, const Kernel& W) {
             x[i], *solids_[k].cells, s.position(), rc, [&](Index j, const V&, double r2) {
               const double vol = ms[j] / rho[j];
               const double w = W.W(std::sqrt(r2));
-              const double speed = (vf_rate[i] - vs_rate[j]).norm();
-              const double rate = !ergun_         ? beta_ * eps
-                                  : displacement_ ? local_ergun_rate(eps, speed)
-                                                  : (ergun_a_ + ergun_b_ * speed) * inv_rho;
-              pairs_[next++] = {static_cast<Index>(i), j, k, rate * m[i] * vol * w, 0.0};
               sum += vol * w;
+              if (displacement_) {  // the rate needs eps, from the whole sum: set below
+                pairs_[next++] = {static_cast<Index>(i), j, k, w, vol};
+                return;
+              }
+              const double speed = (vf_rate[i] - vs_rate[j]).norm();
+              const double rate = ergun_ ? (ergun_a_ + ergun_b_ * speed) * inv_rho : beta_;
+              pairs_[next++] = {static_cast<Index>(i), j, k, rate * m[i] * vol * w, 0.0};
             });
       }
       S_F[i] = sum;
+      if (!displacement_) continue;
+      const double eps = std::max(1.0 - solid_share_ * sum, kMinFluidFraction);
+      for (Index p = f_start_[i]; p < next; ++p) {
+        Pair& pr = pairs_[p];  // c holds W and theta the solid's volume until here
+        const ParticleSet<D>& s = *solids_[pr.k].set;
+        const auto& vs_rate = implicit_ ? *solids_[pr.k].v_prev : s.velocity();
+        const double rate =
+            ergun_ ? local_ergun_rate(eps, (vf_rate[i] - vs_rate[pr.j]).norm()) : beta_ * eps;
+        pr.c = rate * m[i] * pr.theta * pr.c;
+        pr.theta = 0.0;
+      }
     }
   });
   // Canonical orders, (cell, id) from the neighbour grid, so that no sum depends on the memory
