@@ -194,7 +194,7 @@ TEST(DarcyErgun, CoefficientsFromGrainSizeAndPorosity) {
   doc["modules"]["coupling"]["darcy"]["buoyancy"] = true;  // there it sets the grains' share
   doc["modules"]["sph"]["wcsph"] = Json::object();         // (the buoyancy's pressure)
   EXPECT_NO_THROW(build_scene<2>(resolve_config(doc, reg), reg));
-  doc["modules"].erase("sph");
+  erase_key(doc["modules"], "sph");
   doc["modules"]["coupling"]["darcy"] = {{"law", "ergun"}, {"porosity", 0.4}};
   EXPECT_THROW(build_scene<2>(resolve_config(doc, reg), reg), ConfigError);
 }
@@ -977,7 +977,7 @@ TEST(DarcyDisplacement, InconsistentOptionsAreNamed) {
   auto error = [&](const Json& darcy, bool sph) {
     Json doc = coupled_scene(true, 0.0);
     doc["modules"]["coupling"]["darcy"] = darcy;
-    if (!sph) doc["modules"].erase("sph");
+    if (!sph) erase_key(doc["modules"], "sph");
     try {
       build_scene<2>(resolve_config(doc, reg), reg);
     } catch (const ConfigError& e) {
@@ -990,7 +990,7 @@ TEST(DarcyDisplacement, InconsistentOptionsAreNamed) {
   both["buoyancy"] = true;
   EXPECT_EQ(error(both, true), "/modules/coupling/darcy/buoyancy");
   Json no_porosity = base;
-  no_porosity.erase("porosity");
+  erase_key(no_porosity, "porosity");
   EXPECT_EQ(error(no_porosity, true), "/modules/coupling/darcy/porosity");
   EXPECT_EQ(error(base, false), "/modules/coupling/darcy/displacement");
   EXPECT_EQ(error(base, true), "");
