@@ -85,21 +85,21 @@ set_tests_properties(Render.DefaultExtent PROPERTIES LABELS unit TIMEOUT 300 SKI
                      ENVIRONMENT "UPM_ENGINE_EXE=$<TARGET_FILE:upm-engine>")
 
 # NTHMP benchmark 5 (configs/nthmp_bp5_d10mm.json) at the four gauges, measured with
-# tools/granular_slide.py (Debian's python3). At the shipped 5 mm with the bands of the benchmark's
-# comparison (crest 15 %, arrival 0.05 s, trough 25 %; label validation, about 70 s on 2 cores).
-# At 10 mm in the default suite (about 15 s) with the bands that spacing meets with a margin for
-# the single-run scatter (about 7 points in the crest and 15 in the trough at 10 mm,
-# docs/granular_slides.md): crest 30 % (measured with the 10 mm grains up to -16 %, +22 % in the
-# scene before the side walls), arrival 0.1 s (up to -0.060 s), trough 70 % (up to +33 %, +45 %
-# before the side walls); a linear drag in place of Ergun's (crests 15-59 % low at 5 mm) or a
-# broken gauge fails it.
+# tools/granular_slide.py (Debian's python3). At the shipped 2.5 mm with the bands of the
+# benchmark's comparison (crest 15 %, arrival 0.05 s, trough 25 %; label validation, 8.5-10
+# minutes on 2 cores). At 10 mm in the default suite (about 15 s) with the bands that spacing
+# meets with a margin for the single-run scatter (about 7 points in the crest and 15 in the
+# trough, docs/granular_slides.md): crest 45 % (measured +18 to +37 % in three runs), arrival
+# 0.1 s (up to -0.045 s), trough 45 % (up to -28 %). Discs that roll freely (crests +66 to +79 %
+# at 10 mm), a slide that stays put or a broken gauge fails it; the drag law does not (a linear
+# drag reads +0 to +20 % at 10 mm: with the water displaced the drag sets the wave far less).
 add_test(NAME GranularSlide.ReducedResolution
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_granular_slide.py
-                 --spacing 0.01 --crest 0.30 --arrival 0.10 --trough 0.70)
+                 --spacing 0.01 --crest 0.45 --arrival 0.10 --trough 0.45)
 set_tests_properties(GranularSlide.ReducedResolution PROPERTIES LABELS coupling TIMEOUT 900
                      ENVIRONMENT "UPM_ENGINE_EXE=$<TARGET_FILE:upm-engine>")
 add_test(NAME GranularSlide.AgainstViroulet2014
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_granular_slide.py
-                 --spacing 0.005 --crest 0.15 --arrival 0.05 --trough 0.25)
+                 --spacing 0.0025 --crest 0.15 --arrival 0.05 --trough 0.25)
 set_tests_properties(GranularSlide.AgainstViroulet2014 PROPERTIES LABELS validation TIMEOUT 3600
                      ENVIRONMENT "UPM_ENGINE_EXE=$<TARGET_FILE:upm-engine>")

@@ -392,10 +392,11 @@ TEST(Determinism, EveryShippedSceneIsThreadCountIndependent) {
       {"scott_russell_d0116.json", " --set /spacing=0.01 --set /time/end=0.05"},
       {"scott_russell_d0210.json", " --set /spacing=0.01 --set /time/end=0.05"},
       {"scott_russell_d0288.json", " --set /spacing=0.01 --set /time/end=0.05"},
-      // to 0.2 s after the release: the grains in the water (sub-steps, drag and buoyancy)
+      // to 0.2 s after the release: the grains in the water (sub-steps, drag, the water they
+      // displace, rolling resistance)
       {"nthmp_bp5_d10mm.json", " --set /spacing=0.01 --set /time/end=0.5"},
-      // the same with the grains displacing the water (coupling/darcy displacement)
-      {"nthmp_bp5_d10mm_displacement.json", " --set /spacing=0.01 --set /time/end=0.5"},
+      // the same in water that shares the grains' space (coupling/darcy buoyancy)
+      {"nthmp_bp5_d10mm_shared_space.json", " --set /spacing=0.01 --set /time/end=0.5"},
       {"huangping.json",
        " --set /spacing=4 --set /time/end=0.3 --set /modules/dem/hertz_mindlin/release_time=0.1 "
        "--set /domain/min=[-135,-150] --set /domain/max=[880,125]"},

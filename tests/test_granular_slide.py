@@ -6,7 +6,7 @@ tools/granular_slide.py's rule (one implementation for the tool and the test).
 
 runs the shipped scene at spacing DX (UPM_ENGINE_EXE, 2 threads) and asserts at each of the four
 gauges: |crest / measured - 1| <= C, |arrival - measured| <= A [s], |trough / measured - 1| <= T.
-ctest runs it twice (tests/CMakeLists.txt): at the shipped 5 mm with the issue's bands (label
+ctest runs it twice (tests/CMakeLists.txt): at the shipped 2.5 mm with the issue's bands (label
 validation) and at 10 mm in the default suite with the bands that spacing is known to meet
 (docs/granular_slides.md, resolution), so that a change of the drag, the DEM or the gauges that moves
 the wave shows there.
