@@ -88,14 +88,16 @@ set_tests_properties(Render.DefaultExtent PROPERTIES LABELS unit TIMEOUT 300 SKI
 # tools/granular_slide.py (Debian's python3). At the shipped 2.5 mm with the bands of the
 # benchmark's comparison (crest 15 %, arrival 0.05 s, trough 25 %; label validation, 8.5-10
 # minutes on 2 cores). At 10 mm in the default suite (about 15 s) with the bands that spacing
-# meets with a margin for the single-run scatter (about 7 points in the crest and 15 in the
-# trough, docs/granular_slides.md): crest 45 % (measured +18 to +37 % in three runs), arrival
-# 0.1 s (up to -0.045 s), trough 45 % (up to -28 %). Discs that roll freely (crests +66 to +79 %
-# at 10 mm), a slide that stays put or a broken gauge fails it; the drag law does not (a linear
-# drag reads +0 to +20 % at 10 mm: with the water displaced the drag sets the wave far less).
+# meets, with a margin of about three times the single-run scatter (three runs, cfl 0.19 / 0.20 /
+# 0.21, spread the crests by 2-5 points and the troughs by up to 7; another machine's SIMD width
+# changes the round-off as a cfl change does; docs/granular_slides.md): crest 50 % (measured
+# +18 to +37 %), arrival 0.1 s (up to -0.045 s), trough 45 % (up to -28 %). Discs that roll
+# freely (crests +66 to +79 % at 10 mm), a slide that stays put or a broken gauge fails it; the
+# drag law does not (a linear drag reads +0 to +20 % at 10 mm: with the water displaced the drag
+# sets the wave far less).
 add_test(NAME GranularSlide.ReducedResolution
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_granular_slide.py
-                 --spacing 0.01 --crest 0.45 --arrival 0.10 --trough 0.45)
+                 --spacing 0.01 --crest 0.50 --arrival 0.10 --trough 0.45)
 set_tests_properties(GranularSlide.ReducedResolution PROPERTIES LABELS coupling TIMEOUT 900
                      ENVIRONMENT "UPM_ENGINE_EXE=$<TARGET_FILE:upm-engine>")
 add_test(NAME GranularSlide.AgainstViroulet2014
