@@ -89,9 +89,9 @@ set_tests_properties(Render.DefaultExtent PROPERTIES LABELS unit TIMEOUT 300 SKI
 # benchmark's comparison (crest 15 %, arrival 0.05 s, trough 25 %; label validation, 8.5-10
 # minutes on 2 cores). At 10 mm in the default suite (about 15 s) with the bands that spacing
 # meets, with a margin of about three times the single-run scatter (three runs, cfl 0.19 / 0.20 /
-# 0.21, spread the crests by 2-5 points and the troughs by up to 7; another machine's SIMD width
+# 0.21, spread the crests by 2-6 points and the troughs by up to 7; another machine's SIMD width
 # changes the round-off as a cfl change does; docs/granular_slides.md): crest 50 % (measured
-# +18 to +37 %), arrival 0.1 s (up to -0.045 s), trough 45 % (up to -28 %). Discs that roll
+# +17 to +37 %), arrival 0.1 s (up to -0.050 s), trough 45 % (up to -28 %). Discs that roll
 # freely (crests +66 to +79 % at 10 mm), a slide that stays put or a broken gauge fails it; the
 # drag law does not (a linear drag reads +0 to +20 % at 10 mm: with the water displaced the drag
 # sets the wave far less).

@@ -116,6 +116,22 @@ class GaugeMeasures(unittest.TestCase):
                   (2.5, -3.0)]
         self.assertEqual(gs.measures(series), (2.0, 0.5, -1.0))
 
+    def test_a_one_sample_spike_is_not_a_crest(self):
+        # A crest 2 cm high sampled every 0.005 s, and one sample 1 cm above it (a particle
+        # thrown up): the running median reads the crest and its time, not the spike.
+        series = [(k * 0.005, 0.02 * math.exp(-((k * 0.005 - 0.5) / 0.1) ** 2) - 0.005)
+                  for k in range(301)]
+        spiked = list(series)
+        spiked[90] = (spiked[90][0], 0.03)
+        crest, t, trough = gs.measures(spiked)
+        self.assertAlmostEqual(crest, 0.015, delta=1e-4)  # the median of 5 about a crest: 0.3 % low
+        self.assertAlmostEqual(t, 0.5, delta=0.005 + 1e-9)  # to a sample: the median flattens the top
+        self.assertAlmostEqual(trough, -0.005, delta=1e-6)
+        # Where a record rises or falls steadily the median is the sample itself (away from its
+        # ends, where the reach is one-sided).
+        filtered = gs.median_filtered(series)
+        self.assertEqual([e for _, e in filtered[2:95]], [e for _, e in series[2:95]])
+
     def test_crest_volume_is_the_long_wave_speed_times_the_positive_phase_integral(self):
         # A triangle 2 cm high and 0.4 s long on a level of 1 cm; the crest after it does not count.
         series = [(0.0, 0.01), (0.2, 0.01), (0.4, 0.03), (0.6, 0.01), (0.8, 0.005), (1.0, 0.02),
@@ -178,7 +194,7 @@ class GaugeMeasures(unittest.TestCase):
         m = gs.measured()
         self.assertEqual(sorted(m), gs.GAUGES)
         crest, t, trough = gs.measures(m[0.45])
-        self.assertAlmostEqual(crest, 0.0227)
+        self.assertAlmostEqual(crest, 0.0226)  # the running median's (the record's largest: 0.0227)
         self.assertAlmostEqual(t, 0.60)
         self.assertLess(trough, 0.0)
 

@@ -10,7 +10,13 @@ Times count from the release (/modules/dem/hertz_mindlin/release_time of the run
 config). At each gauge, over 0 <= t <= 2 s after the release: the first crest is the largest
 elevation and its time the arrival (in these records the first wave is the highest); the first
 trough is the smallest elevation after that crest. The same rule is applied to the measurement
-(sampled every 0.01 s) and to the run (`wave_gauges.csv`, every step of the probe's interval).
+(sampled every 0.01 s) and to the run (`wave_gauges.csv`, every step of the probe's interval),
+each record first taken through a running median over +-MEDIAN_HALF_WIDTH s (3 samples of the
+measurement, 5 of a run's 0.005 s record): the highest-particle gauge reads a single fluid
+particle thrown above the surface as a one-sample spike of up to 25 % of a crest, which a
+laboratory wave gauge does not see; on the smooth measured records the median moves the WG1 crest
+from 2.27 to 2.26 cm and no other crest, arrival or trough.
+The charts show the records as read, spikes and all.
 
 More columns, not in the benchmark's bands: the wave height (crest minus trough), which does not
 depend on where the still surface is; the first crest's volume per unit width (sqrt(g h) times
@@ -36,6 +42,7 @@ GAUGES = [0.45, 0.75, 1.05, 1.35]
 WINDOW = 2.0
 DEPTH = 0.150  # the still water's depth [m]: the long-wave speed sqrt(g DEPTH) of crest_volume
 LEVEL_WINDOW = 0.05
+MEDIAN_HALF_WIDTH = 0.01  # [s]: the running median's reach either side of a sample
 
 
 def measured():
@@ -64,9 +71,25 @@ def simulated(run):
     return out
 
 
+def median_filtered(series, half_width=MEDIAN_HALF_WIDTH):
+    """One gauge's [(t, eta)] with each eta replaced by the median of the samples within
+    +-half_width of its time (a sample alone in its reach keeps its value)."""
+    out, a, b = [], 0, 0
+    for t, _ in series:
+        while series[a][0] < t - half_width - 1e-12:
+            a += 1
+        while b < len(series) and series[b][0] <= t + half_width + 1e-12:
+            b += 1
+        reach = sorted(e for _, e in series[a:b])
+        n = len(reach)
+        out.append((t, reach[n // 2] if n % 2 else 0.5 * (reach[n // 2 - 1] + reach[n // 2])))
+    return out
+
+
 def measures(series):
-    """(crest, its time, trough) of one gauge's [(t, eta)] over the window."""
-    w = [(t, e) for t, e in series if 0.0 <= t <= WINDOW]
+    """(crest, its time, trough) of one gauge's [(t, eta)] over the window, the record taken
+    through the running median first."""
+    w = [(t, e) for t, e in median_filtered(series) if 0.0 <= t <= WINDOW]
     t_crest, crest = max(w, key=lambda p: p[1])
     trough = min(e for t, e in w if t > t_crest)
     return crest, t_crest, trough
@@ -82,8 +105,8 @@ def crest_volume(series, level=0.0):
     """Volume of one gauge's first crest per unit width [m^2]: sqrt(g DEPTH) times the time
     integral of its elevation above `level` over its positive phase (the samples around the crest
     that stay above the level, within the window, as trapezoids, and the triangles out to where the
-    record crosses the level on either side)."""
-    w = [(t, e - level) for t, e in series if 0.0 <= t <= WINDOW]
+    record crosses the level on either side), the record taken through the running median first."""
+    w = [(t, e - level) for t, e in median_filtered(series) if 0.0 <= t <= WINDOW]
     k = max(range(len(w)), key=lambda i: w[i][1])
     a, b = k, k
     while a > 0 and w[a - 1][1] > 0:
