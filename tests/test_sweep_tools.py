@@ -117,12 +117,15 @@ class GaugeMeasures(unittest.TestCase):
         self.assertEqual(gs.measures(series), (2.0, 0.5, -1.0))
 
     def test_a_one_sample_spike_is_not_a_crest(self):
-        # A crest 2 cm high sampled every 0.005 s, and one sample 1 cm above it (a particle
-        # thrown up): the running median reads the crest and its time, not the spike.
+        # A crest 2 cm above a level of -0.5 cm sampled every 0.005 s, and one sample at 3 cm
+        # (a particle thrown up): the running median reads the crest and its time, not the spike.
         series = [(k * 0.005, 0.02 * math.exp(-((k * 0.005 - 0.5) / 0.1) ** 2) - 0.005)
                   for k in range(301)]
         spiked = list(series)
         spiked[90] = (spiked[90][0], 0.03)
+        # rows about 0.005 s apart, as a run writes them: 3-5 samples in reach
+        jittered = [(t + (0.0007 if k % 3 == 1 else 0.0), e) for k, (t, e) in enumerate(spiked)]
+        self.assertAlmostEqual(gs.measures(jittered)[0], 0.015, delta=1e-4)
         crest, t, trough = gs.measures(spiked)
         self.assertAlmostEqual(crest, 0.015, delta=1e-4)  # the median of 5 about a crest: 0.3 % low
         self.assertAlmostEqual(t, 0.5, delta=0.005 + 1e-9)  # to a sample: the median flattens the top

@@ -12,7 +12,7 @@ elevation and its time the arrival (in these records the first wave is the highe
 trough is the smallest elevation after that crest. The same rule is applied to the measurement
 (sampled every 0.01 s) and to the run (`wave_gauges.csv`, every step of the probe's interval),
 each record first taken through a running median over +-MEDIAN_HALF_WIDTH s (3 samples of the
-measurement, 5 of a run's 0.005 s record): the highest-particle gauge reads a single fluid
+measurement, 3-5 of a run's record, whose rows are about 0.005 s apart): the highest-particle gauge reads a single fluid
 particle thrown above the surface as a one-sample spike of up to 25 % of a crest, which a
 laboratory wave gauge does not see; on the smooth measured records the median moves the WG1 crest
 from 2.27 to 2.26 cm and no other crest, arrival or trough.
