@@ -128,7 +128,8 @@ class GaugeMeasures(unittest.TestCase):
         self.assertAlmostEqual(gs.measures(jittered)[0], 0.015, delta=1e-4)
         crest, t, trough = gs.measures(spiked)
         self.assertAlmostEqual(crest, 0.015, delta=1e-4)  # the median of 5 about a crest: 0.3 % low
-        self.assertAlmostEqual(t, 0.5, delta=0.005 + 1e-9)  # to a sample: the median flattens the top
+        # to a sample: the median flattens the top
+        self.assertAlmostEqual(t, 0.5, delta=0.005 + 1e-9)
         self.assertAlmostEqual(trough, -0.005, delta=1e-6)
         # Where a record rises or falls steadily the median is the sample itself (away from its
         # ends, where the reach is one-sided).

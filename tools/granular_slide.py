@@ -12,11 +12,12 @@ elevation and its time the arrival (in these records the first wave is the highe
 trough is the smallest elevation after that crest. The same rule is applied to the measurement
 (sampled every 0.01 s) and to the run (`wave_gauges.csv`, every step of the probe's interval),
 each record first taken through a running median over +-MEDIAN_HALF_WIDTH s (3 samples of the
-measurement, 3-5 of a run's record, whose rows are about 0.005 s apart): the highest-particle gauge reads a single fluid
-particle thrown above the surface as a one-sample spike of up to 25 % of a crest, which a
-laboratory wave gauge does not see; on the smooth measured records the median moves the WG1 crest
-from 2.27 to 2.26 cm and no other crest, arrival or trough.
-The charts show the records as read, spikes and all.
+measurement, 3-5 of a run's record, whose rows are about 0.005 s apart). The highest-particle
+gauge reads a single fluid particle thrown above the surface as a one-sample spike of up to 25 %
+of a crest, which a laboratory wave gauge does not see; on the smooth measured records the median
+moves the WG1 crest from 2.27 to 2.26 cm and no other crest, arrival or trough. (A time window,
+not a sample count as in scipy's medfilt: a run's rows are not evenly spaced.) The charts show
+the records as read, spikes and all.
 
 More columns, not in the benchmark's bands: the wave height (crest minus trough), which does not
 depend on where the still surface is; the first crest's volume per unit width (sqrt(g h) times
