@@ -1020,5 +1020,89 @@ TEST(DemGuards, GrainsSpanningTooManyNeighbourCellsAreRefused) {
   expect_refused<2>(doc, "/sets/grains/spacing", "grains spanning 15 neighbour cells");
 }
 
+// A gate (2D): a wall segment that moves from the release time on. Moving at U into a grain at
+// rest (no gravity) it throws the grain off at (1 + e) U, the rebound of a wall of infinite mass
+// seen in the gate's frame; at rest before the release it stops a grain that runs into it; once
+// it has moved its travel it is gone and a grain in its path is left alone.
+TEST(Gate, MovingGateThrowsAGrainOffAtOnePlusETimesItsSpeedAndIsGoneAfterItsTravel) {
+  const double R = 0.005, e = 0.5, U = 0.3, gap = 0.2 * R;
+  auto scene = [&](double travel, double release, const Json& grain_velocity) {
+    Json doc = grain_scene(
+        2, R, 0.3, e, Json::array({{{"position", {R + gap, 0.1}}, {"velocity", grain_velocity}}}),
+        0.01, 0.0);
+    auto& hm = doc["modules"]["dem"]["hertz_mindlin"];
+    hm["gate"] = {
+        {"from", {0.0, 0.05}}, {"to", {0.0, 0.15}}, {"velocity", {U, 0.0}}, {"travel", travel}};
+    hm["release_time"] = release;
+    return doc;
+  };
+  auto pushed = make_sim<2>(scene(0.1, 0.0, {0.0, 0.0}));
+  pushed->run();
+  const Vec<2> v = pushed->scene().find("grains")->velocity()[0];
+  std::cout << "gate at " << U << " m/s: grain thrown at " << v.transpose() << "\n";
+  EXPECT_NEAR(v.x(), (1 + e) * U, 0.01 * U);
+  EXPECT_NEAR(v.y(), 0.0, 1e-12);
+
+  // At rest until the release (after this run): a grain running into it rebounds at -e v.
+  auto held = make_sim<2>(scene(0.1, 1.0, {-U, 0.0}));
+  held->run();
+  EXPECT_NEAR(held->scene().find("grains")->velocity()[0].x(), e * U, 0.01 * U);
+
+  // Gone after moving half the gap: the grain is not touched.
+  auto gone = make_sim<2>(scene(0.5 * gap, 0.0, {0.0, 0.0}));
+  gone->run();
+  EXPECT_EQ(gone->scene().find("grains")->velocity()[0].x(), 0.0);
+}
+
+// A gate lowered past a grain lets it go: a grain on the floor pressed against the gate by a
+// slope-like push (gravity with a horizontal part) stays while the gate stands, and rolls off once
+// the gate's top has passed below its centre (the top end is a contact too, so not before).
+TEST(Gate, LoweredGateHoldsAGrainUntilItsTopPassesBelowIt) {
+  const double R = 0.005, g = 9.81, speed = 0.5, release = 0.1, top = 0.05;
+  Json doc = grain_scene(2, R, 0.3, 0.5, Json::array({{{"position", {-R, R}}}}), 0.3, -g);
+  doc["gravity"] = {0.5 * g, -g};
+  auto& hm = doc["modules"]["dem"]["hertz_mindlin"];
+  hm["gate"] = {
+      {"from", {0.0, 0.0}}, {"to", {0.0, top}}, {"velocity", {0.0, -speed}}, {"travel", 0.06}};
+  hm["release_time"] = release;
+  auto sim = make_sim<2>(doc);
+  double x_at_release = 0, t_free = -1;
+  sim->after_step = [&](const Scene<2>& sc) {
+    const double x = sc.find("grains")->position()[0].x();
+    if (sc.time <= release) x_at_release = x;
+    if (t_free < 0 && x > 0) t_free = sc.time;  // its centre past the gate's line
+  };
+  sim->run();
+  EXPECT_LT(std::abs(x_at_release + R), 1e-2 * R);  // held: the contact's overlap only
+  // The top passes the centre at t_c; from there the grain rolls R under the push's 5/7 (a
+  // sphere's share), about t_roll, more if the gate's friction has spun it while it slid past.
+  const double t_c = release + (top - R) / speed;
+  const double t_roll = std::sqrt(2 * R / (5.0 / 7.0 * 0.5 * g));
+  std::cout << "lowered gate: grain past the gate at t = " << t_free << " s (top below its centre "
+            << t_c << " s, rolling time " << t_roll << " s)\n";
+  EXPECT_GT(t_free, t_c + 0.5 * t_roll);
+  EXPECT_LT(t_free, t_c + 2 * t_roll);
+}
+
+TEST(Gate, BadGatesAreRefused) {
+  Json doc =
+      grain_scene(2, 0.005, 0.3, 0.5, Json::array({{{"position", {-0.01, 0.005}}}}), 0.01, -9.81);
+  auto& hm = doc["modules"]["dem"]["hertz_mindlin"];
+  hm["gate"] = {
+      {"from", {0.0, 0.0}}, {"to", {0.0, 0.0}}, {"velocity", {0.0, -1.0}}, {"travel", 0.1}};
+  expect_refused<2>(doc, "/modules/dem/hertz_mindlin/gate/to", "a gate of zero length");
+  hm["gate"]["to"] = {0.0, 0.1};
+  hm["gate"]["velocity"] = {0.0, 0.0};
+  expect_refused<2>(doc, "/modules/dem/hertz_mindlin/gate/velocity", "a gate that never moves");
+  hm["gate"]["velocity"] = {0.0, -1.0};
+  hm["gate"]["travel"] = 0.0;
+  expect_refused<2>(doc, "/modules/dem/hertz_mindlin/gate/travel", "no travel");
+  Json doc3 = grain_scene(3, 0.005, 0.3, 0.5, Json::array({{{"position", {0.0, 0.0, 0.005}}}}),
+                          0.01, -9.81);
+  doc3["modules"]["dem"]["hertz_mindlin"]["gate"] = hm["gate"];
+  doc3["modules"]["dem"]["hertz_mindlin"]["gate"]["travel"] = 0.1;
+  expect_refused<3>(doc3, "/modules/dem/hertz_mindlin/gate", "a gate in 3D");
+}
+
 }  // namespace
 }  // namespace upm::test

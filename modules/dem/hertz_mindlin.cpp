@@ -165,6 +165,20 @@ Json HertzMindlin<D>::parameters(int) {
                                      "plane-strain granular flow)",
                               .def = 1.0,
                               .gt = 0.0})}})},
+       {"gate",
+        schema::object(
+            "2D, not in the paper: a flume's gate, a straight segment of the walls' material (the "
+            "pairs' interactions with walls) that holds the solids at rest until release_time and "
+            "then moves at `velocity` (a gate lowered or lifted at a finite speed) until it has "
+            "moved `travel`, when it is gone. The water does not see it",
+            {{"from", schema::vector(2, {.doc = "one end at rest", .unit = "m"}), true},
+             {"to", schema::vector(2, {.doc = "the other end at rest", .unit = "m"}), true},
+             {"velocity",
+              schema::vector(2, {.doc = "its velocity from release_time on", .unit = "m/s"}), true},
+             {"travel",
+              schema::number(
+                  {.doc = "the distance it moves before it is gone", .unit = "m", .gt = 0.0}),
+              true}})},
        {"release_time",
         schema::number({.doc = "time at which held_friction gives way to friction and the "
                                "settling damping ends",
@@ -190,6 +204,17 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) {
   release_time_ = p["release_time"].get<double>();
   settling_damping_ = p["settling_damping"].get<double>();
   substeps_ = p["substeps"].get<int>();
+  if (p.contains("gate")) {
+    if (D != 2) throw ConfigError(std::string(kPtr) + "/gate", "a gate is for 2D scenes");
+    const Json& g = p["gate"];
+    auto vec2 = [&](const char* k) { return Vec<2>(g[k][0].get<double>(), g[k][1].get<double>()); };
+    gate_ = {vec2("from"), vec2("to"), vec2("velocity"), g["travel"].get<double>(), true};
+    if ((gate_.b - gate_.a).norm() <= 0)
+      throw ConfigError(std::string(kPtr) + "/gate/to", "the gate's two ends are the same point");
+    if (gate_.velocity.norm() <= 0)
+      throw ConfigError(std::string(kPtr) + "/gate/velocity",
+                        "a gate that does not move is a wall (/sets/walls)");
+  }
   if (p.contains("side_walls")) {
     if (D != 2)
       throw ConfigError(std::string(kPtr) + "/side_walls",
@@ -591,6 +616,12 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
     sc.ensure_binned(A.scene_index);
   const bool before_release = now < release_time_;
   const bool settling = before_release && settling_damping_ > 0;
+  // The gate where it is now: at rest until the release, then moving until it has gone `travel`.
+  const double gate_time = std::max(0.0, now - release_time_);
+  const bool gate_on = gate_.on && gate_.velocity.norm() * gate_time < gate_.travel;
+  const Vec<2> gate_shift = gate_.velocity * gate_time;
+  const Vec<2> gate_a = gate_.a + gate_shift, gate_b = gate_.b + gate_shift;
+  const Vec<2> gate_v = before_release ? Vec<2>(Vec<2>::Zero()) : gate_.velocity;
   std::atomic<long long> contacts{0};
   std::atomic<bool> overlap{false};
   std::atomic<int> most_found{0};  // the most contacts one particle has this evaluation
@@ -762,6 +793,20 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
             const Vec<2> nrm = d / dist;
             contact(-2 - 2 * static_cast<std::int64_t>(k), nrm, r - dist,
                     v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i], 1.0);
+          }
+          if (gate_on) {  // the gate: its face, else its nearer end, moving at gate_v
+            const Vec<2> ab = gate_b - gate_a;
+            const double t = (x[i] - gate_a).dot(ab) / ab.squaredNorm();
+            const Vec<2> foot = t <= 0 ? gate_a : t >= 1 ? gate_b : Vec<2>(gate_a + t * ab);
+            const Vec<2> d = x[i] - foot;
+            const double dist = d.norm();
+            if (dist < r && dist > 0) {
+              const std::int64_t face = static_cast<std::int64_t>(segments_.size());
+              const std::int64_t end = static_cast<std::int64_t>(vertices_.size()) + (t >= 1);
+              const Vec<2> nrm = d / dist;
+              contact(t > 0 && t < 1 ? -1 - 2 * face : -2 - 2 * end, nrm, r - dist,
+                      v[i] - gate_v - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i], 1.0);
+            }
           }
         } else {
           for (const auto& f : faces_) {

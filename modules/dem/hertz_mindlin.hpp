@@ -35,7 +35,9 @@
 //   mass) or the sphere's rho (pi/6) dx^3 ("sphere", for single-grain benchmarks).
 // Walls: analytic, from /sets/walls: in 2D the tanks' inner faces and the polylines as segments
 //   (a vertex contact counts once, and only when no segment next to it touches the particle),
-//   in 3D the tanks' inner faces.
+//   in 3D the tanks' inner faces. A 2D gate (optional, not in the paper) is one more segment, with
+//   its ends, that moves at a given velocity from the release time on (the contact takes the
+//   grain's velocity relative to it) until it has moved its travel, when it is gone.
 // Time step: the Rayleigh time t_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), times /time/cfl.
 //   A rigid clump (no internal contacts) gets t_R sqrt(m_eff / (N_s m)): its whole mass (m_eff,
 //   less with rotation) on the springs of its N_s surface particles. With `substeps` = n > 1 the
@@ -162,6 +164,12 @@ class HertzMindlin final : public Module<D> {
   std::vector<Vec<2>> vertices_;                     // 2D polyline vertices (for vertex contacts)
   std::vector<std::array<int, 2>> vertex_segments_;  // adjacent segments (-1 if none)
   std::vector<Face> faces_;
+  struct Gate {  // 2D: a segment a-b that moves at `velocity` from the release for `travel`
+    Vec<2> a = Vec<2>::Zero(), b = Vec<2>::Zero(), velocity = Vec<2>::Zero();
+    double travel = 0;
+    bool on = false;
+  };
+  Gate gate_;
   // Statistics.
   double contact_sum_ = 0;
   long long evaluations_ = 0;
