@@ -75,7 +75,7 @@ set_tests_properties(ReposeAngle.Tool PROPERTIES LABELS unit TIMEOUT 300
 add_test(NAME SweepTools.Measures
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep_tools.py -v)
 set_tests_properties(SweepTools.Measures PROPERTIES LABELS unit TIMEOUT 300
-                     ENVIRONMENT "UPM_BENCH_EXE=$<TARGET_FILE:upm-bench>")
+                     ENVIRONMENT "UPM_BENCH_EXE=$<TARGET_FILE:upm-bench>;UPM_ENGINE_EXE=$<TARGET_FILE:upm-engine>")
 
 # tools/render.sh's default framing on the quick-start scene's first frame (Debian's python3;
 # skipped, exit 77, where ParaView is not installed).

@@ -2,6 +2,7 @@
 stability_map.py, scott_russell.py, granular_slide.py): the measures against cases with known answers, and the thread-scaling tool end
 to end on a tiny scene (it runs build/tools/upm-bench)."""
 import csv
+import json
 import math
 import os
 import subprocess
@@ -193,6 +194,34 @@ class GaugeMeasures(unittest.TestCase):
                                  ["--png", png, "--labels", "one"], capture_output=True, text=True)
             self.assertNotEqual(bad.returncode, 0)
             self.assertIn("--labels: 1 given for 2 runs", bad.stderr)
+
+    def test_rough_config_puts_a_row_of_beads_under_the_old_plane_on_the_moved_wall(self):
+        config = os.path.join(TOOLS, "..", "configs", "nthmp_bp5_d10mm.json")
+        engine = os.environ.get("UPM_ENGINE_EXE",
+                                os.path.join(TOOLS, "..", "build", "apps", "upm-engine"))
+        with tempfile.TemporaryDirectory() as top:
+            out = os.path.join(top, "rough.json")
+            subprocess.run([sys.executable, os.path.join(TOOLS, "granular_slide.py"),
+                            "rough-config", config, out], check=True, stdout=subprocess.DEVNULL)
+            with open(out) as f:
+                cfg = json.load(f)
+            beads = [b["position"] for b in cfg["sets"]["slide"]["points"]]
+            self.assertEqual(len(beads), 64)  # the 0.636 m slope, one bead per 10 mm
+            wall = cfg["sets"]["walls"]["polylines"][0]["points"]
+            for x, z in beads:  # the old plane z = -x; the moved one 10 mm below it
+                self.assertAlmostEqual((x + z) / math.sqrt(2), -0.005, places=12)
+            (x1, z1), (x2, z2) = wall[1], wall[2]
+            self.assertAlmostEqual(x1 + z1, -0.01 * math.sqrt(2), places=12)
+            self.assertAlmostEqual(x2 + z2, -0.01 * math.sqrt(2), places=12)
+            self.assertAlmostEqual(x1, -0.3)  # still on the left wall
+            self.assertAlmostEqual(z2, -0.15)  # still on the bed
+            pairs = [sorted(i["sets"]) for i in
+                     cfg["modules"]["dem"]["hertz_mindlin"]["interactions"]]
+            for pair in (["grains", "slide"], ["slide", "slide"], ["slide", "walls"]):
+                self.assertIn(pair, pairs)
+            if os.path.exists(engine):  # the engine accepts it
+                subprocess.run([engine, "--config", out, "--validate-only", "--out",
+                                os.path.join(top, "run")], check=True, stdout=subprocess.DEVNULL)
 
     def test_the_measurement_reads_in_metres(self):
         m = gs.measured()

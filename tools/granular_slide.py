@@ -5,6 +5,8 @@ Viroulet et al. (2014), tests/reference/nthmp_bp5_viroulet_2014_d10mm.csv.
   tools/granular_slide.py compare RUN_DIR [RUN_DIR ...] [--csv OUT.csv]   one row per run and gauge
   tools/granular_slide.py plot RUN_DIR [RUN_DIR ...] --png OUT.png [--labels L ...]
                                                       the four gauges, measured and simulated (one line per run)
+  tools/granular_slide.py rough-config CONFIG OUT.json [--bead D]
+                                                      the scene with a rough slope (docs/granular_slides.md)
 
 Times count from the release (/modules/dem/hertz_mindlin/release_time of the run's resolved
 config). At each gauge, over 0 <= t <= 2 s after the release: the first crest is the largest
@@ -188,6 +190,69 @@ def plot(runs, png, labels=None):
     print("wrote", png)
 
 
+def rough_config(config, out, bead=0.01):
+    """Write CONFIG with a rough slope: a row of fixed beads of diameter `bead` along the scene's
+    one sloping wall segment, the segment moved `bead` into the solid so that the beads' tops are
+    the old plane, and the new set's interactions those of the grains."""
+    with open(config) as f:
+        cfg = json.load(f)
+    walls = cfg["sets"]["walls"]["polylines"]
+    slopes = [(k, i) for k, pl in enumerate(walls) for i in range(len(pl["points"]) - 1)
+              if all(abs(pl["points"][i + 1][d] - pl["points"][i][d]) > 1e-12 for d in (0, 1))]
+    if len(slopes) != 1:
+        sys.exit("rough-config: %s has %d sloping wall segments, not one" % (config, len(slopes)))
+    k, i = slopes[0]
+    pts = [list(map(float, q)) for q in walls[k]["points"]]
+    a, b = pts[i], pts[i + 1]
+    length = math.hypot(b[0] - a[0], b[1] - a[1])
+    t = [(b[0] - a[0]) / length, (b[1] - a[1]) / length]
+    side = walls[k].get("solid_side", "right")
+    # The normal into the solid: right of the direction of travel for "right", else left.
+    n = [t[1], -t[0]] if side == "right" else [-t[1], t[0]]
+
+    def moved(p, q, r):
+        """Where the line through p and q, shifted by `bead` along n, meets the segment q-r's line."""
+        p2 = [p[0] + bead * n[0], p[1] + bead * n[1]]
+        d1 = [q[0] - p[0], q[1] - p[1]]
+        d2 = [r[0] - q[0], r[1] - q[1]]
+        den = d1[0] * d2[1] - d1[1] * d2[0]
+        s_ = ((q[0] - p2[0]) * d2[1] - (q[1] - p2[1]) * d2[0]) / den
+        return [p2[0] + s_ * d1[0], p2[1] + s_ * d1[1]]
+
+    if i == 0 or i + 2 >= len(pts):
+        sys.exit("rough-config: the sloping segment must have a wall segment at each end")
+    a2 = moved(b, a, pts[i - 1])
+    b2 = moved(a, b, pts[i + 2])
+    pts[i], pts[i + 1] = a2, b2
+    walls[k]["points"] = pts
+    # One row of beads along the old plane, a diameter apart, their centres half one below it.
+    count = int(round(length / bead))
+    beads = [{"position": [a[0] + (j + 0.5) * bead * t[0] + 0.5 * bead * n[0],
+                           a[1] + (j + 0.5) * bead * t[1] + 0.5 * bead * n[1]]}
+             for j in range(count)]
+    cfg["sets"]["slide"] = {
+        "notes": "the rough slope: %d fixed beads of %g m in a row along the slope, their tops on "
+                 "the old plane (tools/granular_slide.py rough-config)" % (count, bead),
+        "density": cfg["sets"]["grains"]["density"], "spacing": bead,
+        "rigid": {"translation": "none", "rotation": False}, "points": beads}
+    hm = cfg["modules"]["dem"]["hertz_mindlin"]
+    hm["materials"]["slide"] = dict(hm["materials"]["grains"])
+    added = []
+    for it in hm["interactions"]:
+        pair = sorted(it["sets"])
+        if pair == ["grains", "grains"]:
+            added.append(dict(it, sets=["grains", "slide"]))
+            added.append(dict(it, sets=["slide", "slide"]))
+        elif pair == ["grains", "walls"]:
+            added.append(dict(it, sets=["slide", "walls"]))
+    hm["interactions"] += added
+    with open(out, "w") as f:
+        json.dump(cfg, f, indent=2)
+        f.write("\n")
+    print("wrote %s: %d beads of %g m along the slope %s-%s, the wall moved %g m into the solid" %
+          (out, count, bead, a, b, bead))
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -199,9 +264,15 @@ def main():
     g.add_argument("--png", required=True)
     g.add_argument("--labels", nargs="+", default=None,
                    help="one per run (default: the runs' directory names)")
+    r = sub.add_parser("rough-config", help="write the scene with a rough slope of fixed beads")
+    r.add_argument("config")
+    r.add_argument("out")
+    r.add_argument("--bead", type=float, default=0.01, help="the beads' diameter [m]")
     a = p.parse_args()
     if a.cmd == "compare":
         compare(a.runs, a.csv)
+    elif a.cmd == "rough-config":
+        rough_config(a.config, a.out, a.bead)
     else:
         if a.labels and len(a.labels) != len(a.runs):
             p.error("--labels: %d given for %d runs" % (len(a.labels), len(a.runs)))
