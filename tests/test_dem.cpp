@@ -1065,18 +1065,36 @@ TEST(Gate, LoweredGateHoldsAGrainUntilItsTopPassesBelowIt) {
   hm["gate"] = {
       {"from", {0.0, 0.0}}, {"to", {0.0, top}}, {"velocity", {0.0, -speed}}, {"travel", 0.06}};
   hm["release_time"] = release;
+  const double t_c = release + (top - R) / speed;  // the top passes the grain's centre
+  const double t_mid = 0.5 * (release + t_c);      // the gate sliding down past the held grain
   auto sim = make_sim<2>(doc);
-  double x_at_release = 0, t_free = -1;
+  double x_at_release = 0, t_free = -1, sink = 0;
   sim->after_step = [&](const Scene<2>& sc) {
     const double x = sc.find("grains")->position()[0].x();
     if (sc.time <= release) x_at_release = x;
+    if (sc.time <= t_mid) sink = R - sc.find("grains")->position()[0].y();  // into the floor
     if (t_free < 0 && x > 0) t_free = sc.time;  // its centre past the gate's line
   };
   sim->run();
+  // The gate's friction (mu = 0.3, the walls') drags the held grain down: with the floor's static
+  // friction balancing its torque, the gate's normal force is 0.5 m g / (1 - mu) and the floor's
+  // m g (1 + 0.5 mu / (1 - mu)), against m g on a frictionless gate; Hertz: the overlap as the
+  // force to the 2/3.
+  hm["gate"]["friction"] = 0.0;
+  auto smooth = make_sim<2>(doc);
+  double sink_smooth = 0;
+  smooth->after_step = [&](const Scene<2>& sc) {
+    if (sc.time <= t_mid) sink_smooth = R - sc.find("grains")->position()[0].y();
+  };
+  smooth->run();
+  const double mu = 0.3, expected = std::pow(1 + 0.5 * mu / (1 - mu), 2.0 / 3.0);
+  std::cout << "lowered gate: the held grain's overlap with the floor " << sink << " m, "
+            << sink_smooth << " m on a frictionless gate (ratio " << sink / sink_smooth
+            << ", expected " << expected << ")\n";
+  EXPECT_NEAR(sink / sink_smooth, expected, 0.01 * expected);
   EXPECT_LT(std::abs(x_at_release + R), 1e-2 * R);  // held: the contact's overlap only
   // The top passes the centre at t_c; from there the grain rolls R under the push's 5/7 (a
   // sphere's share), about t_roll, more if the gate's friction has spun it while it slid past.
-  const double t_c = release + (top - R) / speed;
   const double t_roll = std::sqrt(2 * R / (5.0 / 7.0 * 0.5 * g));
   std::cout << "lowered gate: grain past the gate at t = " << t_free << " s (top below its centre "
             << t_c << " s, rolling time " << t_roll << " s)\n";

@@ -178,7 +178,11 @@ Json HertzMindlin<D>::parameters(int) {
              {"travel",
               schema::number(
                   {.doc = "the distance it moves before it is gone", .unit = "m", .gt = 0.0}),
-              true}})},
+              true},
+             {"friction",
+              schema::number({.doc = "the solids' friction on the gate after the release "
+                                     "(default: their friction with the walls)",
+                              .min = 0.0})}})},
        {"release_time",
         schema::number({.doc = "time at which held_friction gives way to friction and the "
                                "settling damping ends",
@@ -208,7 +212,12 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) {
     if (D != 2) throw ConfigError(std::string(kPtr) + "/gate", "a gate is for 2D scenes");
     const Json& g = p["gate"];
     auto vec2 = [&](const char* k) { return Vec<2>(g[k][0].get<double>(), g[k][1].get<double>()); };
-    gate_ = {vec2("from"), vec2("to"), vec2("velocity"), g["travel"].get<double>(), true};
+    gate_ = {vec2("from"),
+             vec2("to"),
+             vec2("velocity"),
+             g["travel"].get<double>(),
+             g.contains("friction") ? g["friction"].get<double>() : -1.0,
+             true};
     if ((gate_.b - gate_.a).norm() <= 0)
       throw ConfigError(std::string(kPtr) + "/gate/to", "the gate's two ends are the same point");
     if (gate_.velocity.norm() <= 0)
@@ -795,6 +804,8 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
                     v[i] - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i], 1.0);
           }
           if (gate_on) {  // the gate: its face, else its nearer end, moving at gate_v
+            PairLaw gate_law = lw;
+            if (gate_.friction >= 0) gate_law.friction = gate_.friction;
             const Vec<2> ab = gate_b - gate_a;
             const double t = (x[i] - gate_a).dot(ab) / ab.squaredNorm();
             const Vec<2> foot = t <= 0 ? gate_a : t >= 1 ? gate_b : Vec<2>(gate_a + t * ab);
@@ -805,7 +816,7 @@ void HertzMindlin<D>::evaluate(Scene<D>& sc, double dt, double now) {
               const std::int64_t end = static_cast<std::int64_t>(vertices_.size()) + (t >= 1);
               const Vec<2> nrm = d / dist;
               contact(t > 0 && t < 1 ? -1 - 2 * face : -2 - 2 * end, nrm, r - dist,
-                      v[i] - gate_v - r * spin_cross_n(w[i], nrm), mi, r, lw, 1.0, w[i], 1.0);
+                      v[i] - gate_v - r * spin_cross_n(w[i], nrm), mi, r, gate_law, 1.0, w[i], 1.0);
             }
           }
         } else {

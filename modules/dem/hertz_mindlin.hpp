@@ -167,6 +167,7 @@ class HertzMindlin final : public Module<D> {
   struct Gate {  // 2D: a segment a-b that moves at `velocity` from the release for `travel`
     Vec<2> a = Vec<2>::Zero(), b = Vec<2>::Zero(), velocity = Vec<2>::Zero();
     double travel = 0;
+    double friction = -1;  // after the release (< 0: the walls' law's)
     bool on = false;
   };
   Gate gate_;
