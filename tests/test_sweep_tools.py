@@ -206,7 +206,9 @@ class GaugeMeasures(unittest.TestCase):
             with open(out) as f:
                 cfg = json.load(f)
             beads = [b["position"] for b in cfg["sets"]["slide"]["points"]]
-            self.assertEqual(len(beads), 64)  # the 0.636 m slope, one bead per 10 mm
+            # The 0.636 m slope holds 64, one per 10 mm; the first touches the left wall and the
+            # last two the bed, as the engine would see them (it drops such particles).
+            self.assertEqual(len(beads), 61)
             wall = cfg["sets"]["walls"]["polylines"][0]["points"]
             for x, z in beads:  # the old plane z = -x; the moved one 10 mm below it
                 self.assertAlmostEqual((x + z) / math.sqrt(2), -0.005, places=12)

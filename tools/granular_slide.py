@@ -225,11 +225,23 @@ def rough_config(config, out, bead=0.01):
     b2 = moved(a, b, pts[i + 2])
     pts[i], pts[i + 1] = a2, b2
     walls[k]["points"] = pts
-    # One row of beads along the old plane, a diameter apart, their centres half one below it.
-    count = int(round(length / bead))
-    beads = [{"position": [a[0] + (j + 0.5) * bead * t[0] + 0.5 * bead * n[0],
-                           a[1] + (j + 0.5) * bead * t[1] + 0.5 * bead * n[1]]}
-             for j in range(count)]
+    # One row of beads along the old plane, a diameter apart, their centres half one below it,
+    # less those that the engine would drop for touching the polyline's other segments (closer
+    # than half their spacing: at the ends, the left wall and the bed).
+    def distance(p, q, r):
+        d = [r[0] - q[0], r[1] - q[1]]
+        u = max(0.0, min(1.0, ((p[0] - q[0]) * d[0] + (p[1] - q[1]) * d[1]) /
+                         (d[0] ** 2 + d[1] ** 2)))
+        return math.hypot(p[0] - q[0] - u * d[0], p[1] - q[1] - u * d[1])
+
+    others = [(pts[m], pts[m + 1]) for m in range(len(pts) - 1) if m != i]
+    beads = []
+    for j in range(int(round(length / bead))):
+        c = [a[0] + (j + 0.5) * bead * t[0] + 0.5 * bead * n[0],
+             a[1] + (j + 0.5) * bead * t[1] + 0.5 * bead * n[1]]
+        if all(distance(c, q, r) >= 0.5 * bead * (1 - 1e-9) for q, r in others):
+            beads.append({"position": c})
+    count = len(beads)
     cfg["sets"]["slide"] = {
         "notes": "the rough slope: %d fixed beads of %g m in a row along the slope, their tops on "
                  "the old plane (tools/granular_slide.py rough-config)" % (count, bead),
