@@ -1077,9 +1077,10 @@ TEST(Gate, LoweredGateHoldsAGrainUntilItsTopPassesBelowIt) {
   };
   sim->run();
   // The gate's friction (mu = 0.3, the walls') drags the held grain down: with the floor's static
-  // friction balancing its torque, the gate's normal force is 0.5 m g / (1 - mu) and the floor's
-  // m g (1 + 0.5 mu / (1 - mu)), against m g on a frictionless gate; Hertz: the overlap as the
-  // force to the 2/3.
+  // friction F balancing its torque (F = mu N_g), the gate's normal force N_g is
+  // 0.5 m g / (1 - mu) and the floor's m g (1 + 0.5 mu / (1 - mu)) = 1.214 m g, against m g on a
+  // frictionless gate; F = 0.214 m g is within the floor's mu 1.214 m g = 0.364 m g, so the grain
+  // does not spin. Hertz: the overlap goes as the force to the 2/3.
   hm["gate"]["friction"] = 0.0;
   auto smooth = make_sim<2>(doc);
   double sink_smooth = 0;
@@ -1093,16 +1094,28 @@ TEST(Gate, LoweredGateHoldsAGrainUntilItsTopPassesBelowIt) {
             << ", expected " << expected << ")\n";
   EXPECT_NEAR(sink / sink_smooth, expected, 0.01 * expected);
   EXPECT_LT(std::abs(x_at_release + R), 1e-2 * R);  // held: the contact's overlap only
-  // The top passes the centre at t_c; from there the grain rolls R under the push's 5/7 (a
-  // sphere's share), about t_roll, more if the gate's friction has spun it while it slid past.
+  // The top passes the centre at t_c (until then the face or the top end touches it); from there
+  // the grain, at rest, rolls R under the push's 5/7 (a sphere's share) in t_roll.
   const double t_roll = std::sqrt(2 * R / (5.0 / 7.0 * 0.5 * g));
   std::cout << "lowered gate: grain past the gate at t = " << t_free << " s (top below its centre "
             << t_c << " s, rolling time " << t_roll << " s)\n";
-  EXPECT_GT(t_free, t_c + 0.5 * t_roll);
-  EXPECT_LT(t_free, t_c + 2 * t_roll);
+  EXPECT_NEAR(t_free, t_c + t_roll, 0.1 * t_roll);
 }
 
 TEST(Gate, BadGatesAreRefused) {
+  {  // without walls, and beside a clump that can move
+    Json doc =
+        grain_scene(2, 0.005, 0.3, 0.5, Json::array({{{"position", {-0.01, 0.005}}}}), 0.01, -9.81);
+    auto& hm = doc["modules"]["dem"]["hertz_mindlin"];
+    hm["gate"] = {
+        {"from", {0.0, 0.0}}, {"to", {0.0, 0.1}}, {"velocity", {0.0, -1.0}}, {"travel", 0.1}};
+    Json clump = doc;
+    clump["sets"]["grains"]["rigid"] = {{"translation", "free"}, {"rotation", false}};
+    expect_refused<2>(clump, "/modules/dem/hertz_mindlin/gate", "a gate beside a moving clump");
+    erase_key(doc["sets"], "walls");
+    erase_index(hm["interactions"], 0);  // grains-walls
+    expect_refused<2>(doc, "/modules/dem/hertz_mindlin/gate", "a gate without walls");
+  }
   Json doc =
       grain_scene(2, 0.005, 0.3, 0.5, Json::array({{{"position", {-0.01, 0.005}}}}), 0.01, -9.81);
   auto& hm = doc["modules"]["dem"]["hertz_mindlin"];

@@ -180,8 +180,9 @@ Json HertzMindlin<D>::parameters(int) {
                   {.doc = "the distance it moves before it is gone", .unit = "m", .gt = 0.0}),
               true},
              {"friction",
-              schema::number({.doc = "the solids' friction on the gate after the release "
-                                     "(default: their friction with the walls)",
+              schema::number({.doc = "the solids' friction on the gate (default: their friction "
+                                     "with the walls); before the release a pair's "
+                                     "held_friction acts instead, where it has one",
                               .min = 0.0})}})},
        {"release_time",
         schema::number({.doc = "time at which held_friction gives way to friction and the "
@@ -223,6 +224,21 @@ HertzMindlin<D>::HertzMindlin(const Json& p, const Json& scene) {
     if (gate_.velocity.norm() <= 0)
       throw ConfigError(std::string(kPtr) + "/gate/velocity",
                         "a gate that does not move is a wall (/sets/walls)");
+    // The gate takes the pairs' laws with the walls, so there must be walls to name them.
+    if (!scene["sets"].contains("walls"))
+      throw ConfigError(std::string(kPtr) + "/gate",
+                        "a gate needs /sets/walls (its contacts are the solids' interactions "
+                        "with walls)");
+    // A clump's contact time limit counts the fixed walls it can touch, not a moving gate.
+    for (const auto& [name, set] : scene["sets"].items())
+      if (set.is_object() && set.contains("rigid") &&
+          (set["rigid"].value("translation", std::string("free")) != "none" ||
+           set["rigid"].value("rotation", true)))
+        throw ConfigError(std::string(kPtr) + "/gate",
+                          "set '" + name +
+                              "' is a rigid clump that can move: its contact time limit does "
+                              "not count a moving gate (a fixed clump, translation \"none\" "
+                              "and no rotation, may stand beside one)");
   }
   if (p.contains("side_walls")) {
     if (D != 2)
