@@ -167,7 +167,7 @@ class HertzMindlin final : public Module<D> {
   struct Gate {  // 2D: a segment a-b that moves at `velocity` from the release for `travel`
     Vec<2> a = Vec<2>::Zero(), b = Vec<2>::Zero(), velocity = Vec<2>::Zero();
     double travel = 0;
-    double friction = -1;  // after the release (< 0: the walls' law's)
+    double friction = -1;  // < 0: the walls' law's (before the release, held_friction wins)
     bool on = false;
   };
   Gate gate_;
