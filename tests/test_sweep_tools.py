@@ -221,9 +221,13 @@ class GaugeMeasures(unittest.TestCase):
                      cfg["modules"]["dem"]["hertz_mindlin"]["interactions"]]
             for pair in (["grains", "slide"], ["slide", "slide"], ["slide", "walls"]):
                 self.assertIn(pair, pairs)
-            if os.path.exists(engine):  # the engine accepts it
-                subprocess.run([engine, "--config", out, "--validate-only", "--out",
-                                os.path.join(top, "run")], check=True, stdout=subprocess.DEVNULL)
+            if os.path.exists(engine):  # one step: the engine keeps every bead the tool wrote
+                run = os.path.join(top, "run")
+                subprocess.run([engine, "--config", out, "--set", "/time/end=1e-5", "--set",
+                                "/output/interval=1", "--threads", "1", "--out", run],
+                               check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                with open(os.path.join(run, "summary.json")) as f:
+                    self.assertEqual(json.load(f)["sets"]["slide"], len(beads))
 
     def test_the_measurement_reads_in_metres(self):
         m = gs.measured()
